@@ -191,6 +191,18 @@ class SymbolicModel:
         return self._compile("jac", [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
                                      ca.jacobian(y, x), ca.jacobian(y, u)])
 
+    @cached_property
+    def rhs_jacobian_function(self) -> ca.Function:
+        """Compiled ``(x, u, t) -> (df/dx, df/du, df/dt)``: exact, without the outputs' part.
+
+        A quarter of the cost of :attr:`jacobian_function` on the helicopter, for
+        solvers that need only the state equations' Jacobian (harmonic-balance trim).
+        """
+        x, u, t = self._symbols
+        xdot = self.f(x, u, t)
+        return self._compile("rhsjac", [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
+                                        ca.jacobian(xdot, t)])
+
     # -- numpy evaluation ---------------------------------------------------------------
     def _check(self, x, u):
         x = np.asarray(x, dtype=float).reshape(-1)

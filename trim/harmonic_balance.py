@@ -21,6 +21,15 @@ equals the reference blade at ``t + b T / N`` (``psi_b = psi + 2 pi b / N``). Th
 enters only the linear sample matrices, so the physics is still evaluated on
 every blade.
 
+Rotor symmetry in time: when, in addition, every non-blade state (fuselage, inflow)
+carries only multiples of N/rev, the state at ``t + T/N`` is the state at ``t`` with
+the blades relabelled (blade b takes the place of blade b + 1), and a model with
+identical blades gives the same relabelled rates. The physics is then evaluated at
+the first ``M/N`` samples only: blade 0's residual at ``t_j + b T/N`` is blade b's at
+``t_j``, the fuselage and inflow residuals repeat with period ``T/N``. This is exact
+(the same Galerkin equations, to round-off) and cuts the cost of every residual and
+Jacobian by N.
+
 Graph structure (see shared/reference/casadi-notes.md): the per-sample physics is
 the model's own Function applied with ``map(M)``; the transforms around it are
 sparse constant matrices multiplied in MX. Inlining the transforms into one SX
@@ -114,6 +123,10 @@ class HarmonicBalance:
     blade_symmetry : bool
         Use the identical-blade symmetry of a rotating-frame model (only blade 0
         is unknown). Ignored for models without ``blades``.
+    symmetric_sampling : bool
+        With ``blade_symmetry``, evaluate the physics at ``M/N`` samples only when
+        the harmonic sets allow it (see the module notes); see
+        :attr:`physics_sample_times`.
 
     Notes
     -----
@@ -127,6 +140,7 @@ class HarmonicBalance:
     harmonics: dict
     n_samples: int | None = None
     blade_symmetry: bool = True
+    symmetric_sampling: bool = True
 
     def __post_init__(self):
         if not (np.isfinite(self.period) and self.period > 0):
@@ -238,8 +252,65 @@ class HarmonicBalance:
         return G
 
     @cached_property
-    def _mapped_rhs(self) -> ca.Function:
-        return self.model.f.map(self.n_samples)
+    def uses_symmetric_sampling(self) -> bool:
+        """True when the physics is evaluated at ``M/N`` samples (see the module notes)."""
+        dep = self._dependent_map()
+        n_b = self.model.n_blades
+        if not (self.symmetric_sampling and dep and n_b > 1 and self.n_samples % n_b == 0):
+            return False
+        blade_states = {i for c in self.model.blades
+                        for i in c.position + tuple(c.velocity or ())}
+        return all(k % n_b == 0 for i in self.independent_states if i not in blade_states
+                   for k in self.harmonics[self.model.state_names[i]])
+
+    @cached_property
+    def physics_sample_times(self) -> np.ndarray:
+        """Times at which the model is evaluated [s]: all samples, or the first M/N."""
+        if self.uses_symmetric_sampling:
+            return self.sample_times[:self.n_samples // self.model.n_blades]
+        return self.sample_times
+
+    @cached_property
+    def derivative_matrix(self) -> np.ndarray:
+        """Galerkin projection of the ansatz's time derivative, on the coefficients [1/s].
+
+        ``G Pd`` in closed form (the samples resolve every harmonic, M > 2 K, so the
+        discrete projection is exact): d/dt (a cos kwt + b sin kwt) = kw b cos - kw a sin.
+        """
+        D = np.zeros((self.n_coefficients, self.n_coefficients))
+        for i, s in self.slices.items():
+            col = s.start
+            for k in self.harmonics[self.model.state_names[i]]:
+                if k > 0:
+                    D[col, col + 1] = k * self.omega
+                    D[col + 1, col] = -k * self.omega
+                col += 1 if k == 0 else 2
+        return D
+
+    @cached_property
+    def physics_projection_matrix(self) -> np.ndarray:
+        """Matrix acting on the model rates at :attr:`physics_sample_times` (``vec``).
+
+        With symmetric sampling it is G with the columns of sample ``j + b M/N``
+        moved to blade b's rows at sample j; otherwise G itself.
+        """
+        G = self.projection_matrix
+        if not self.uses_symmetric_sampling:
+            return G
+        nx, n_b = self.model.n_states, self.model.n_blades
+        m_r = self.n_samples // n_b
+        relabel = {}  # (blade-0 state, b) -> the state of blade b in the same group
+        for coord in self.model.blades:
+            for group in (coord.position, coord.velocity or ()):
+                for b, idx in enumerate(group):
+                    relabel[(group[0], b)] = idx
+        Gr = np.zeros((self.n_coefficients, nx * m_r))
+        for i in self.independent_states:
+            for b in range(n_b):
+                target = relabel.get((i, b), i)
+                for j in range(m_r):
+                    Gr[:, target + nx * j] += G[:, i + nx * (j + b * m_r)]
+        return Gr
 
     def residual(self, coefficients, inputs):
         """Galerkin residual (one equation per coefficient) as a CasADi expression.
@@ -254,15 +325,14 @@ class HarmonicBalance:
         -------
         casadi.MX, shape (n_coefficients, 1) [state units / s]
         """
-        nx, M = self.model.n_states, self.n_samples
-        t = self.sample_times
+        nx = self.model.n_states
+        t = self.physics_sample_times
         P = _sparse_dm(self.state_matrix(t))
-        Pd = _sparse_dm(self.state_matrix(t, derivative=True))
-        G = _sparse_dm(self.projection_matrix)
-        X = ca.reshape(ca.mtimes(P, coefficients), nx, M)
-        U = ca.repmat(inputs, 1, M)
-        F = self._mapped_rhs(X, U, ca.DM(t).T)
-        return ca.mtimes(G, ca.mtimes(Pd, coefficients) - ca.vec(F))
+        X = ca.reshape(ca.mtimes(P, coefficients), nx, t.size)
+        U = ca.repmat(inputs, 1, t.size)
+        F = self.model.f.map(t.size)(X, U, ca.DM(t).T)
+        return (ca.mtimes(_sparse_dm(self.derivative_matrix), coefficients)
+                - ca.mtimes(_sparse_dm(self.physics_projection_matrix), ca.vec(F)))
 
     @cached_property
     def residual_function(self) -> ca.Function:
@@ -270,6 +340,48 @@ class HarmonicBalance:
         c = ca.MX.sym("c", self.n_coefficients)
         u = ca.MX.sym("u", self.model.n_inputs)
         return ca.Function("hb_residual", [c, u], [self.residual(c, u)], ["c", "u"], ["r"])
+
+    @cached_property
+    def compiled_residual_function(self) -> ca.Function:
+        """``(c, u) -> R`` by the model's compiled code, with its exact Jacobian attached.
+
+        The Jacobian is assembled in closed form from the compiled per-sample
+        Jacobians ``A_j = df/dx``, ``B_j = df/du`` (:attr:`SymbolicModel.rhs_jacobian_function`):
+        ``dR/dc = D - Gr blkdiag(A_j) P``, ``dR/du = -Gr [B_0; B_1; ...]``, one compiled
+        Jacobian per physics sample and a few dense products, instead of CasADi's
+        directional sweeps through the mapped model in its virtual machine. First
+        derivatives only (use a quasi-Newton Hessian). Falls back to
+        :attr:`residual_function` when no C compiler is available.
+        """
+        model = self.model
+        if model.rhs_function.class_name() != "External":
+            return self.residual_function
+        nx, t = model.n_states, self.physics_sample_times
+        m_r = t.size
+        P = self.state_matrix(t)
+        D, Gr = _sparse_dm(self.derivative_matrix), _sparse_dm(self.physics_projection_matrix)
+        c = ca.MX.sym("c", self.n_coefficients)
+        u = ca.MX.sym("u", model.n_inputs)
+        X = ca.reshape(ca.mtimes(_sparse_dm(P), c), nx, m_r)
+        U = ca.repmat(u, 1, m_r)
+        T = ca.DM(t).T
+        r = ca.mtimes(D, c) - ca.mtimes(Gr, ca.vec(model.rhs_function.map(m_r)(X, U, T)))
+        A, B, _ = model.rhs_jacobian_function.map(m_r)(X, U, T)  # (nx, nx m_r), (nx, nu m_r)
+        nu = model.n_inputs
+        rows = [ca.mtimes(A[:, j * nx:(j + 1) * nx], ca.DM(P[j * nx:(j + 1) * nx, :]))
+                for j in range(m_r)]
+        jac_c = D - ca.mtimes(Gr, ca.vertcat(*rows))
+        jac_u = -ca.mtimes(Gr, ca.vertcat(*[B[:, j * nu:(j + 1) * nu] for j in range(m_r)]))
+        out = ca.MX.sym("out_r", self.n_coefficients)
+        jac = ca.Function("jac_hb_residual_compiled", [c, u, out], [jac_c, jac_u],
+                          ["c", "u", "out_r"], ["jac_r_c", "jac_r_u"])
+        # never_inline keeps this call node in the caller's graph, and with forward and
+        # reverse sweeps disabled every derivative of it goes through the attached
+        # Jacobian (the compiled model has no derivative code of its own)
+        return ca.Function("hb_residual_compiled", [c, u], [r], ["c", "u"], ["r"],
+                           {"custom_jacobian": jac, "jac_penalty": 0, "never_inline": True,
+                            "enable_forward": False, "enable_reverse": False,
+                            "enable_fd": False})
 
     def states(self, coefficients, times) -> np.ndarray:
         """All model states at ``times`` (shape (n_states, len(times)), model order)."""
@@ -410,7 +522,14 @@ def solve_square(unknowns, equations, guess, *, unknown_scale=None, equation_sca
         opts = {"ipopt.print_level": print_level, "print_time": False,
                 "ipopt.tol": tol * 1e-2, "ipopt.constr_viol_tol": tol,
                 "ipopt.max_iter": max_iter, "ipopt.sb": "yes", "error_on_fail": False,
-                "ipopt.hessian_approximation": hessian}
+                "ipopt.hessian_approximation": hessian,
+                # the unknowns and equations are scaled here; IPOPT's own gradient-based
+                # scaling would only cost an extra Jacobian evaluation at the start
+                "ipopt.nlp_scaling_method": "none",
+                # one derivative sweep with all n directions: a call node with an attached
+                # Jacobian (HarmonicBalance.compiled_residual_function) then evaluates it
+                # once per IPOPT Jacobian instead of once per batch of 64 directions
+                "oracle_options": {"max_num_dir": max(64, n + 1)}}
         solver = ca.nlpsol("hb_trim", "ipopt", nlp, opts)
         if key is not None:
             _SOLVERS[key] = solver

@@ -354,6 +354,24 @@ def _harmonic_sets(model, harmonics, fuselage_multiples):
     return sets
 
 
+_HARMONIC_BALANCES: dict = {}  # (id(model), harmonic sets, n_samples) -> HarmonicBalance
+
+
+def _harmonic_balance(model, sets, n_samples) -> HarmonicBalance:
+    """The model's discretization, reused across airspeeds and calls.
+
+    Its sample matrices and compiled residual (with its Jacobian graph) are the fixed
+    cost of a trim that does not depend on the flight condition; a sweep or a repeated
+    trim builds them once. The entry keeps its model alive, so the id stays unique.
+    """
+    key = (id(model), tuple((n, tuple(h)) for n, h in sets.items()), n_samples)
+    hb = _HARMONIC_BALANCES.get(key)
+    if hb is None or hb.model is not model:
+        hb = HarmonicBalance(model, model.revolution_period, sets, n_samples)
+        _HARMONIC_BALANCES[key] = hb
+    return hb
+
+
 def _guess_coefficients(hb, model, est, airspeed, sideslip):
     """Coefficient vector of the analytic estimate (rigid first flap mode: tip = beta R)."""
     c = np.zeros(hb.n_coefficients)
@@ -398,8 +416,8 @@ def build_problem(model, airspeed, flight_path_angle=0.0, sideslip=0.0, harmonic
     """
     harmonics = 2 * model.n_blades + 1 if harmonics is None else harmonics
     _validate(model, airspeed, flight_path_angle, sideslip, harmonics)
-    hb = HarmonicBalance(model, model.revolution_period,
-                         _harmonic_sets(model, harmonics, fuselage_multiples), n_samples)
+    hb = _harmonic_balance(model, _harmonic_sets(model, harmonics, fuselage_multiples),
+                           n_samples)
     nc = hb.n_coefficients
     fixed = {hb.coefficient_index(n, "0"): n for n in ("u", "v", "w", "psi_f")}
     free_index = np.array([k for k in range(nc) if k not in fixed])
@@ -431,7 +449,11 @@ def build_problem(model, airspeed, flight_path_angle=0.0, sideslip=0.0, harmonic
     for j, i in enumerate(control_index):
         u_parts[i] = ctrl[j]
     inputs = ca.vertcat(*u_parts)
-    galerkin = hb.residual(coeffs, inputs)
+    # A standalone solve evaluates the physics by compiled code with a compiled exact
+    # Jacobian (IPOPT runs with a quasi-Newton Hessian, see _solve); inside a user's Opti
+    # the symbolic model keeps every derivative order available.
+    galerkin = (hb.residual(coeffs, inputs) if opti is not None
+                else hb.compiled_residual_function(coeffs, inputs))
     th = coeffs[hb.coefficient_index("theta", "0")]
     ph = coeffs[hb.coefficient_index("phi", "0")]
     # mean earth-axis vertical velocity (z down) over V, plus sin(gamma): zero in trim

@@ -197,6 +197,47 @@ def test_toy_rotor_symmetric_solve_equals_full_solve_and_simulation():
     assert np.max(np.abs(ref.sol(t) - x_sym)) < 1e-6
 
 
+def _toy_rotor_balance(hub_h=(0, 4, 8), **kw):
+    blade_h = tuple(range(7))
+    return HarmonicBalance(toy_rotor(), 2 * np.pi / OMEGA, {
+        "flap1_b0": blade_h, "flap1_b0_dot": blade_h, "h": hub_h, "h_dot": hub_h}, **kw)
+
+
+def test_symmetric_sampling_gives_the_all_samples_residual():
+    # Reference: the same Galerkin residual with the physics evaluated at every sample.
+    # The identity is exact for identical blades, so only round-off separates them.
+    sym, full = _toy_rotor_balance(), _toy_rotor_balance(symmetric_sampling=False)
+    assert sym.uses_symmetric_sampling and not full.uses_symmetric_sampling
+    assert sym.physics_sample_times.size == sym.n_samples // N_BLADES
+    np.testing.assert_array_equal(sym.physics_sample_times,
+                                  sym.sample_times[:sym.n_samples // N_BLADES])
+    c = 0.3 * np.random.default_rng(3).standard_normal(sym.n_coefficients)
+    r_sym = np.asarray(sym.residual_function(c, [0.7])).ravel()
+    r_full = np.asarray(full.residual_function(c, [0.7])).ravel()
+    assert np.max(np.abs(r_sym - r_full)) < 1e-12 * np.max(np.abs(r_full))
+    # a hub harmonic that is not a multiple of N breaks the T/N periodicity: no reduction
+    assert not _toy_rotor_balance(hub_h=(0, 1, 4)).uses_symmetric_sampling
+
+
+def test_compiled_residual_and_jacobian_match_symbolic_differentiation():
+    # Reference: CasADi's AD of the symbolic residual (a second derivation of the same
+    # Jacobian); the closed-form assembly from compiled per-sample Jacobians must agree
+    # to round-off (both are exact).
+    hb = _toy_rotor_balance()
+    if hb.model.rhs_function.class_name() != "External":
+        pytest.skip("no working C compiler: the compiled residual falls back to the symbolic")
+    c = ca.MX.sym("c", hb.n_coefficients)
+    u = ca.MX.sym("u", 1)
+    fast, slow = hb.compiled_residual_function(c, u), hb.residual_function(c, u)
+    jac = ca.Function("j", [c, u], [fast, ca.jacobian(fast, c), ca.jacobian(fast, u),
+                                    slow, ca.jacobian(slow, c), ca.jacobian(slow, u)],
+                      {"max_num_dir": 256})
+    c0 = 0.3 * np.random.default_rng(4).standard_normal(hb.n_coefficients)
+    out = [np.asarray(v) for v in jac(c0, 0.7)]
+    for mine, ref in zip(out[:3], out[3:], strict=True):
+        assert np.max(np.abs(mine - ref)) <= 1e-12 * max(np.max(np.abs(ref)), 1.0)
+
+
 def test_bad_inputs_raise_clear_errors():
     model = duffing()
     with pytest.raises(ValueError, match="n_samples"):
