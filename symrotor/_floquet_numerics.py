@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -109,8 +110,18 @@ def fold_angle(theta: np.ndarray, snap: float) -> np.ndarray:
     return np.where(near_edge, np.pi, np.where(folded > np.pi, folded - 2.0 * np.pi, folded))
 
 
-def lifted_eig(segments: np.ndarray, snap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                           float]:
+class LiftedEigen(NamedTuple):
+    """Monodromy eigen-data from :func:`lifted_eig`."""
+
+    log_abs: np.ndarray
+    angle: np.ndarray
+    vectors: np.ndarray
+    quality: float
+    rel_change: np.ndarray | None
+
+
+def lifted_eig(segments: np.ndarray, snap: float,
+               perturbation: np.ndarray | None = None) -> LiftedEigen:
     """Monodromy eigenvalues (as logs) and eigenvectors from segment transition matrices.
 
     With one segment this is the plain eigenproblem of the product. With m > 1 the
@@ -127,28 +138,29 @@ def lifted_eig(segments: np.ndarray, snap: float) -> tuple[np.ndarray, np.ndarra
     snap : float [rad]
         Multiplier angles within ``snap`` of -pi are reported as +pi (negative real
         multipliers sit on the edge of the strip, included side).
+    perturbation : ndarray (m, n, n), optional
+        A change dPhi_k of the segment matrices (e.g. their estimated error). The
+        first-order relative change of each multiplier is returned: with the
+        eigenvectors W of L (or of Phi_0 for m = 1), d lambda_i = (W^-1 dL W)_ii and
+        |d mu / mu| = m |d lambda / lambda|.
 
     Returns
     -------
-    log_abs : ndarray (n,)
-        ln |mu|.
-    angle : ndarray (n,)
-        arg mu in (-pi, pi].
-    vectors : ndarray (n, n) complex
-        Unit-norm eigenvectors (columns).
-    quality : float
-        max ||Phi_k||_2 / min |lambda|: the ratio by which round-off on the largest
-        entries is amplified relative to the smallest multiplier.
+    LiftedEigen
+        log_abs (n,): ln |mu|; angle (n,): arg mu in (-pi, pi]; vectors (n, n)
+        complex: unit-norm eigenvectors (columns); quality: max ||Phi_k||_2 /
+        min |lambda|, the ratio by which round-off on the largest entries is
+        amplified relative to the smallest multiplier; rel_change (n,) or None:
+        first-order |d mu / mu| for ``perturbation`` (inf where the eigenvector
+        matrix is singular).
     """
     m, n, _ = segments.shape
     if m == 1:
-        lam, vecs = np.linalg.eig(segments[0])
-        v0 = vecs
+        L = segments[0]
+        lam_all, vec_all = np.linalg.eig(L)
+        keep = np.arange(n)
     else:
-        L = np.zeros((m * n, m * n), dtype=segments.dtype)
-        for k in range(m - 1):
-            L[(k + 1) * n:(k + 2) * n, k * n:(k + 1) * n] = segments[k]
-        L[0:n, (m - 1) * n:m * n] = segments[m - 1]
+        L = block_cyclic(segments)
         lam_all, vec_all = np.linalg.eig(L)
         # The m roots of one multiplier are lambda * exp(2 pi j k / m): one per window
         # of width 2 pi / m in arg(lambda). Put the window edge in the middle of the
@@ -165,8 +177,8 @@ def lifted_eig(segments: np.ndarray, snap: float) -> tuple[np.ndarray, np.ndarra
             # largest |lambda| within each window by sorting on the window index.
             order = np.argsort(rel)
             keep = order[:n]
-        lam = lam_all[keep]
-        v0 = vec_all[:n, keep]
+    lam = lam_all[keep]
+    v0 = vec_all[:n, keep]
     tiny = np.finfo(float).tiny
     log_abs = m * np.log(np.maximum(np.abs(lam), tiny))
     angle = fold_angle(m * np.angle(lam), snap)
@@ -180,7 +192,39 @@ def lifted_eig(segments: np.ndarray, snap: float) -> tuple[np.ndarray, np.ndarra
     seg_norm = float(np.max(np.linalg.norm(segments, ord=2, axis=(1, 2))))
     with np.errstate(over="ignore", divide="ignore"):
         quality = min(seg_norm / max(float(np.min(np.abs(lam))), tiny), 1e300)
-    return log_abs, angle, vectors, quality
+    rel_change = None
+    if perturbation is not None:
+        dL = perturbation[0] if m == 1 else block_cyclic(perturbation)
+        rel_change = _first_order_change(vec_all, dL, keep, lam, m)
+    return LiftedEigen(log_abs, angle, vectors, quality, rel_change)
+
+
+def block_cyclic(segments: np.ndarray) -> np.ndarray:
+    """(m n, m n) matrix with Phi_k in block (k+1, k) and Phi_{m-1} in block (0, m-1)."""
+    m, n, _ = segments.shape
+    L = np.zeros((m * n, m * n), dtype=segments.dtype)
+    for k in range(m - 1):
+        L[(k + 1) * n:(k + 2) * n, k * n:(k + 1) * n] = segments[k]
+    L[0:n, (m - 1) * n:m * n] = segments[m - 1]
+    return L
+
+
+def _first_order_change(vectors: np.ndarray, dL: np.ndarray, keep: np.ndarray,
+                        lam: np.ndarray, m: int) -> np.ndarray:
+    """m |(W^-1 dL W)_ii| / |lambda_i| for the kept eigenvalues (inf if W is singular)."""
+    W = vectors[:, keep]
+    if not np.all(np.isfinite(dL)):
+        return np.full(keep.size, np.inf)
+    try:
+        # Rows `keep` of W_full^-1 (the left eigenvectors, scaled so that y_i^T w_i = 1):
+        # columns `keep` of W_full^-T.
+        rows = np.linalg.solve(vectors.T, np.eye(vectors.shape[0])[:, keep]).T  # (n, mn)
+    except np.linalg.LinAlgError:
+        return np.full(keep.size, np.inf)
+    d_lam = np.einsum("ij,jk,ki->i", rows, dL, W)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = m * np.abs(d_lam) / np.abs(lam)
+    return np.where(np.isfinite(out), out, np.inf)
 
 
 def hill_select(eigenvalues: np.ndarray, eigenvectors: np.ndarray, n: int, H: int,

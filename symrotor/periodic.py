@@ -11,13 +11,16 @@ A_k = (A_kc - j A_ks) / 2 (eq. (47)).
 
 Floquet exponents come from two independent methods that cross-check each other:
 
-- ``method="monodromy"``: the transition matrix over one period integrated by a
-  Gauss-Legendre collocation scheme (order 2s, default 8) with A(t) evaluated from the
-  Fourier series at all nodes at once and every step propagator obtained from one
-  batched linear solve; the step count is refined by Richardson estimates until the
-  segment transition matrices meet ``rtol``; when the multipliers span more orders
-  of magnitude than one product can hold, the eigenvalues come from the block-cyclic
-  lifted eigenproblem of several segment transition matrices.
+- ``method="monodromy"``: the transition matrix over one period by a sixth-order
+  Magnus scheme (three Gauss nodes per step, A(t) taken directly from the Fourier
+  coefficients, step exponentials by Taylor series; all steps of a chunk as stacked
+  matrix products), or by Gauss-Legendre collocation of order 2..12 (``order``).
+  The step count is controlled by Richardson estimates of two counts (an a priori
+  first count, then refined if needed); the extrapolated result is returned and the
+  first-order error of every multiplier is estimated against ``rtol``. When the
+  multipliers span more orders of magnitude than one product can hold, the
+  eigenvalues come from the block-cyclic lifted eigenproblem of several segment
+  transition matrices.
 - ``method="hill"``: eigenvalues of the truncated Hill matrix A - N (eq. (44)-(48)),
   keeping the exponents whose eigenvectors are centred on the middle harmonic.
 
@@ -34,6 +37,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from . import _floquet_magnus as _mg
 from . import _floquet_numerics as _num
 from ._results import ResultIO
 
@@ -160,6 +164,19 @@ def _toeplitz(coeffs: np.ndarray, H: int) -> np.ndarray:
     return out.reshape(nb * r, nb * c)
 
 
+def _balancing_scale(M0: np.ndarray, Mc: np.ndarray, Ms: np.ndarray) -> np.ndarray:
+    """Diagonal scaling s (powers of 2) balancing |M0| + sum_k (|Mc_k| + |Ms_k|).
+
+    diag(s)^-1 M diag(s) has rows and columns of comparable norms (LAPACK gebal,
+    without permutations) for the constant part and every harmonic at once.
+    """
+    from scipy.linalg import matrix_balance
+
+    magnitude = np.abs(M0) + np.sum(np.abs(Mc), axis=0) + np.sum(np.abs(Ms), axis=0)
+    _, (scale, _) = matrix_balance(magnitude, permute=False, separate=True)
+    return np.asarray(scale, dtype=float)
+
+
 def _trim_harmonics(coeffs: np.ndarray, rtol: float) -> np.ndarray:
     """Drop the outer harmonics whose coefficients are below rtol * max |coefficient|."""
     K = coeffs.shape[0] // 2
@@ -220,8 +237,12 @@ class FloquetResult(ResultIO):
     n_steps : int
         Integration steps over the period of the accepted monodromy (0 for Hill).
     info : dict
-        Method details: monodromy: ``order``, ``n_segments``, ``rtol``,
-        ``error_estimate`` (relative, per segment transition matrix), ``steps_tried``;
+        Method details: monodromy: ``scheme`` ("magnus" or "gauss-legendre"),
+        ``order``, ``n_segments``, ``rtol``, ``error_estimate`` (estimated relative
+        error of the multipliers of the finer count; the returned, extrapolated
+        ones are usually more accurate), ``matrix_error_estimate`` (relative, per
+        segment transition matrix), ``extrapolated``, ``steps_tried`` (step counts
+        of every pass), ``converged``, ``liouville_defect``;
         Hill: ``harmonics``, ``convergence_change`` [1/s] (largest change of an
         exponent from harmonics H to H+2, or None if not checked).
     """
@@ -581,7 +602,8 @@ class PeriodicSystem(ResultIO):
 
     # -------------------------------------------------------------- Floquet
 
-    def floquet(self, method: str = "monodromy", *, rtol: float = 1e-9, order: int = 8,
+    def floquet(self, method: str = "monodromy", *, rtol: float = 1e-9,
+                order: int | None = None,
                 segments: int | None = None, max_steps: int = 65536,
                 harmonics: int | None = None, check_convergence: bool = True,
                 hill_tol: float = 1e-6) -> FloquetResult:
@@ -591,15 +613,21 @@ class PeriodicSystem(ResultIO):
         ----------
         method : {"monodromy", "hill"}
         rtol : float [-]
-            Monodromy: target relative error (2-norm, per segment) of the segment
-            transition matrices, hence of well-conditioned multipliers.
-        order : int
-            Monodromy: order 2s of the s-stage Gauss-Legendre scheme (2, 4, ..., 12).
+            Monodromy: target relative error of the multipliers (estimated for each
+            multiplier to first order from two step counts). For multipliers too
+            ill-conditioned for that estimate (near-defective, e.g. on a stability
+            boundary) the relative error of the segment transition matrices is
+            controlled instead (then the multiplier error may be ~ sqrt(rtol)).
+        order : int, optional
+            Monodromy: None (default) for the sixth-order Magnus scheme with
+            exponentials by Taylor series (fast; exact for constant A); an even
+            integer 2..12 for the A-stable Gauss-Legendre scheme of that order (for
+            stiff systems, h * |lambda| >> 1 over steps resolving the time variation).
         segments : int, optional
             Monodromy: number of equal segments whose transition matrices are kept
             (the block-cyclic lifted eigenproblem is used for more than one). Default:
             chosen automatically, 1 unless the multipliers span more magnitude than one
-            product keeps (max ||Phi_k|| / min |lambda| above 1e6).
+            product keeps (multiplier magnitude ratio above 1e3 per segment).
         max_steps : int
             Monodromy: most integration steps over the period.
         harmonics : int, optional
@@ -638,58 +666,108 @@ class PeriodicSystem(ResultIO):
                              int(n_steps), info)
 
     def _floquet_monodromy(self, rtol, order, segments, max_steps) -> FloquetResult:
-        if not (isinstance(order, (int, np.integer)) and 2 <= order <= 12 and order % 2 == 0):
-            raise ValueError(f"order must be an even integer in 2..12, got {order!r}")
+        if order is not None and not (isinstance(order, (int, np.integer))
+                                      and 2 <= order <= 12 and order % 2 == 0):
+            raise ValueError(f"order must be None (sixth-order Magnus) or an even integer "
+                             f"in 2..12 (Gauss-Legendre), got {order!r}")
         if not (math.isfinite(rtol) and 1e-15 <= rtol < 1.0):
             raise ValueError(f"rtol must be in [1e-15, 1), got {rtol!r}")
         if segments is not None and (int(segments) != segments or segments < 1):
             raise ValueError(f"segments must be a positive integer, got {segments!r}")
-        T = self.period
-        evaluate = lambda times: self._evaluate("A", times)
-        # Starting resolution: h * rho ~ 2 for the fastest dynamics seen at 16 sample
-        # times, and a few steps per period of the highest harmonic of A.
-        sample = evaluate(np.linspace(0.0, T, 16, endpoint=False))
-        rho = float(np.max(np.abs(np.linalg.eigvals(sample)), initial=0.0))
-        K = self.A_coefficients.shape[0] // 2
-        n_start = max(4, math.ceil(rho * T / 2.0), 2 * K)
+        if int(max_steps) != max_steps or max_steps < 2:
+            raise ValueError(f"max_steps must be an integer >= 2, got {max_steps!r}")
+        T, w = self.period, self.omega
+        M0, Mc, Ms = self._trig["A"]
+        K = Mc.shape[0]
+        # Integrate the diagonally balanced system z = S^-1 x (S: powers of 2, so the
+        # similarity is exact). Rotor states mix angles and rates, and the 1/s^2
+        # stiffness entries make A(t) strongly non-normal; balancing keeps the norms
+        # used by the exponential's degree choice and by the error estimates close
+        # to the spectral quantities that matter. Multipliers are unchanged.
+        scale = _balancing_scale(M0, Mc, Ms)
+        sim = lambda M: M / scale[:, None] * scale[None, :]
+        M0b, Mcb, Msb = sim(M0), sim(Mc), sim(Ms)
+        # Starting resolution from the fastest dynamics seen at 16 sample times and
+        # the highest harmonic of A.
+        phase = np.outer(np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False), np.arange(1, K + 1))
+        sample = M0b + np.tensordot(np.cos(phase), Mcb, axes=1) \
+            + np.tensordot(np.sin(phase), Msb, axes=1)
+        # ||S^8||^(1/8) bounds the spectral radius from above and is close to it for
+        # a balanced matrix; three stacked products instead of 16 eigenproblems.
+        norm1 = max(float(np.max(np.linalg.norm(sample, ord=1, axis=(1, 2)))), 1e-300)
+        power = sample / norm1  # scaled so that the powers cannot overflow
+        for _ in range(3):
+            power = power @ power
+        rho = norm1 * float(np.max(np.linalg.norm(power, ord=1, axis=(1, 2)))) ** 0.125
+        if order is None:
+            p = _mg.ORDER
+            coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
+
+            def transitions(n_steps, m, tol):
+                # Truncation of each step exponential well below the step-count target,
+                # so that the Richardson difference sees the Magnus error only.
+                return _mg.segment_transitions(coefficients, w, K, T, n_steps, m,
+                                               max(1e-3 * tol, 1e-17))
+
+            # A priori count (coarse pass of the first pair): the fine pass takes
+            # h * max(rho, K w) = 0.4 (rtol / 1e-9)^(1/6), the resolution at which the
+            # sixth-order Magnus scheme met rtol = 1e-9 on the rotor-like benchmark
+            # (eigenfrequencies up to 400 rad/s, 3 harmonics); the step control then
+            # corrects the count for the problem at hand.
+            theta = min(0.4 * (rtol / 1e-9) ** (1.0 / p), 2.0)
+            n_coarse = max(2, math.ceil(max(rho, K * w) * T / theta / 2.0))
+        else:
+            p = int(order)
+
+            def evaluate(times):
+                phase = w * np.asarray(times)[..., None] * np.arange(1, K + 1)
+                return M0b + np.tensordot(np.cos(phase), Mcb, axes=1) \
+                    + np.tensordot(np.sin(phase), Msb, axes=1)
+
+            def transitions(n_steps, m, tol):
+                steps = _num.step_propagators(evaluate, 0.0, T, n_steps, p // 2)
+                return _num.segment_products(steps, m)
+
+            n_coarse = max(4, math.ceil(rho * T / 2.0), 2 * K)
         # Largest ratio |mu_max / mu_min| per segment. The integration error of a
         # segment matrix is relative to its norm, so it reaches the smallest root
-        # lambda amplified by this ratio; the step control asks for rtol / ratio.
+        # lambda amplified by this ratio.
         ratio_max = 1e3
         m = int(segments) if segments is not None else 1
         tried: list[int] = []
-        spread = 0.0  # ln(|mu|max / |mu|min), unknown before the first run
-        prev_steps = None
         run = None
         while True:
-            new_run = self._refine_monodromy(evaluate, n_start, m, order, rtol, max_steps,
-                                             tried, spread, prev_steps)
+            new_run = self._refine_monodromy(transitions, p, n_coarse, m, rtol, max_steps,
+                                             tried)
             if run is not None and run["converged"] and not new_run["converged"]:
-                m = run["m"]  # the finer segmentation failed: keep the last good pass
-                break
+                break  # the finer segmentation failed: keep the last good pass
             run = new_run
             spread = float(np.max(run["log_abs"]) - np.min(run["log_abs"]))
-            if segments is not None:
+            if segments is not None or not run["converged"] or len(tried) > 24:
                 break
             m_needed = self._segments_needed(spread, m, ratio_max)
-            if (m_needed <= m and run["tol"] * math.exp(spread / m) <= 1.01 * rtol) \
-                    or m >= run["n_steps"] or not run["converged"] or len(tried) > 24:
+            if m_needed <= m or m >= run["n_steps"]:
                 break
             # Small multipliers were lost to round-off in the product: keep more
             # segment transition matrices and redo the accuracy control with them.
-            m, n_start, prev_steps = m_needed, run["n_steps"], run["steps"]
+            m, n_coarse = m_needed, run["n_steps"]
         if not run["converged"]:
             warnings.warn(
                 f"monodromy: estimated relative error {run['error_estimate']:.3g} of the "
-                f"transition matrices exceeds rtol={rtol:g} with {run['n_steps']} steps "
+                f"multipliers exceeds rtol={rtol:g} with {run['n_steps']} steps "
                 f"(max_steps={max_steps}); raise max_steps or loosen rtol",
                 FloquetAccuracyWarning, stacklevel=3)
         # Liouville: sum ln|mu| = integral of trace A over the period = T trace(A0).
-        defect = float(abs(np.sum(run["log_abs"]) - T * np.trace(self._trig["A"][0])))
-        info = {"order": int(order), "n_segments": int(m), "rtol": float(rtol),
-                "error_estimate": float(run["error_estimate"]), "steps_tried": tried,
+        defect = float(abs(np.sum(run["log_abs"]) - T * np.trace(M0)))
+        vectors = run["vectors"] * scale[:, None]  # back to x = S z
+        vectors = vectors / np.linalg.norm(vectors, axis=0)
+        info = {"scheme": "magnus" if order is None else "gauss-legendre", "order": p,
+                "n_segments": int(run["m"]), "rtol": float(rtol),
+                "error_estimate": float(run["error_estimate"]),
+                "matrix_error_estimate": float(run["matrix_error_estimate"]),
+                "extrapolated": True, "steps_tried": tried,
                 "converged": bool(run["converged"]), "liouville_defect": defect}
-        return self._result(run["log_abs"], run["angle"], run["vectors"], "monodromy",
+        return self._result(run["log_abs"], run["angle"], vectors, "monodromy",
                             run["n_steps"], info)
 
     @staticmethod
@@ -700,53 +778,61 @@ class PeriodicSystem(ResultIO):
             return m
         return max(2 * m, 1 << (need - 1).bit_length())
 
-    def _refine_monodromy(self, evaluate, n_start, m, order, rtol, max_steps, tried,
-                          spread, prev_steps=None) -> dict:
-        """Integrate with m equal segments, refining the step count until rtol is met.
+    @staticmethod
+    def _refine_monodromy(transitions, p, n_coarse, m, rtol, max_steps, tried) -> dict:
+        """Segment transition matrices at two step counts, refined until rtol is met.
 
-        Error estimate (Richardson, error ~ C h^order): with step counts N1 < N2 on the
-        same segment boundaries, err(N2) ~ max_k ||Phi_k(N2) - Phi_k(N1)|| / ||Phi_k||
-        / ((N2 / N1)^order - 1).
+        Richardson (global error ~ C h^p): with step counts N1 < N2 = r N1 on the same
+        segment boundaries, the error of the N2 result is E = (Phi(N2) - Phi(N1)) /
+        (r^p - 1); Phi(N2) + E is the extrapolated result that is returned. Its
+        eigenvalues are taken with their first-order changes under E, i.e. the
+        estimated relative errors of the N2 multipliers (an overestimate for the
+        extrapolated ones). Accepted when these are <= rtol; or, for multipliers too
+        ill-conditioned for a first-order estimate (near-defective), when ||E|| /
+        ||Phi|| per segment is <= rtol over the per-segment multiplier ratio (so that
+        the smallest multiplier is still resolved). Otherwise the next count is
+        predicted from the estimate (+10 %, at least x1.25) and compared with the
+        last one.
         """
-        stages = order // 2
-        # Error target of the segment matrices: rtol over the per-segment multiplier
-        # ratio, not below what round-off allows.
-        tol = max(rtol / math.exp(min(spread / m, 700.0)), 1e-13)
-        n_steps = m * math.ceil(n_start / m)
-        prev = None
-        if prev_steps is not None and prev_steps.shape[0] % m == 0:
-            # Reuse the last run of a coarser pass as the first Richardson partner.
-            prev, n_steps = prev_steps, m * math.ceil(1.5 * prev_steps.shape[0] / m)
-            if n_steps > max_steps:
-                prev, n_steps = None, prev_steps.shape[0]
-        error_estimate = float("inf")
-        converged = False
-        while True:
-            steps = _num.step_propagators(evaluate, 0.0, self.period, n_steps, stages)
+        max_steps = m * (int(max_steps) // m)
+        n_prev = max(m, min(m * math.ceil(n_coarse / m), m * (max_steps // (2 * m))))
+        prev = transitions(n_prev, m, rtol)
+        tried.append(n_prev)
+        n_steps = max(2 * n_prev, m * math.ceil(2 * n_prev / m))
+        eps = np.finfo(float).eps
+        run = {"converged": False, "error_estimate": math.inf,
+               "matrix_error_estimate": math.inf, "m": m}
+        while n_steps <= max_steps:
+            segs = transitions(n_steps, m, rtol)
             tried.append(n_steps)
-            segs = _num.segment_products(steps, m)
-            grow = 2.0
-            if prev is not None:
-                ratio = n_steps / prev.shape[0]
-                diff = np.linalg.norm(segs - _num.segment_products(prev, m), ord=2,
-                                      axis=(1, 2))
-                rel = float(np.max(diff / np.linalg.norm(segs, ord=2, axis=(1, 2))))
-                last_estimate, error_estimate = error_estimate, rel / (ratio ** order - 1.0)
-                if error_estimate <= tol:
-                    converged = True
-                    break
-                if error_estimate > 0.3 * last_estimate and rel < 1e4 * np.finfo(float).eps:
-                    break  # no longer shrinking as h^order: round-off floor reached
-                if rel < 0.1:  # asymptotic regime: jump to the predicted count (+20 %)
-                    grow = min(max(1.2 * (error_estimate / tol) ** (1.0 / order), 1.5), 8.0)
-            new_steps = m * math.ceil(grow * n_steps / m)
-            if new_steps > max_steps:
+            diff = segs - prev
+            E = diff / ((n_steps / n_prev) ** p - 1.0)
+            eig = _num.lifted_eig(segs + E, _EDGE_SNAP_MONODROMY, perturbation=E)
+            seg_norms = np.linalg.norm(segs, ord=2, axis=(1, 2))
+            rel_diff = float(np.max(np.linalg.norm(diff, ord=2, axis=(1, 2)) / seg_norms))
+            est_mat = float(np.max(np.linalg.norm(E, ord=2, axis=(1, 2)) / seg_norms))
+            est_mu = float(np.max(eig.rel_change))
+            spread = float(np.max(eig.log_abs) - np.min(eig.log_abs))
+            tol_mat = max(rtol / math.exp(min(spread / m, 700.0)), 1e-13)
+            run.update(n_steps=n_steps, log_abs=eig.log_abs, angle=eig.angle,
+                       vectors=eig.vectors, error_estimate=min(est_mu, est_mat * math.exp(
+                           min(spread / m, 700.0))),
+                       matrix_error_estimate=est_mat)
+            if est_mu <= rtol or est_mat <= tol_mat:
+                run["converged"] = True
                 break
-            prev, n_steps = steps, new_steps
-        log_abs, angle, vectors, _ = _num.lifted_eig(segs, _EDGE_SNAP_MONODROMY)
-        return {"n_steps": n_steps, "log_abs": log_abs, "angle": angle, "vectors": vectors,
-                "error_estimate": error_estimate, "converged": converged, "tol": tol,
-                "steps": steps, "m": m}
+            if rel_diff < 1e4 * eps:
+                break  # the two counts agree to round-off: no refinement can help
+            # Step factor that would bring the nearer of the two criteria to its target.
+            need = min(est_mu / rtol, est_mat / tol_mat) ** (1.0 / p)
+            grow = min(max(1.1 * need, 1.25), 8.0)
+            n_prev, prev = n_steps, segs
+            n_steps = m * math.ceil(grow * n_steps / m)
+        if "n_steps" not in run:  # max_steps too small for a pair: one estimate-free pass
+            eig = _num.lifted_eig(prev, _EDGE_SNAP_MONODROMY)
+            run.update(n_steps=n_prev, log_abs=eig.log_abs, angle=eig.angle,
+                       vectors=eig.vectors)
+        return run
 
     def hill_matrix(self, harmonics: int) -> np.ndarray:
         """Truncated A - N of eq. (44)-(48), harmonic blocks -H..H, ((2H+1) n)^2 complex."""
