@@ -148,7 +148,7 @@ def lifted_eig(segments: np.ndarray, snap: float,
     -------
     LiftedEigen
         log_abs (n,): ln |mu|; angle (n,): arg mu in (-pi, pi]; vectors (n, n)
-        complex: unit-norm eigenvectors (columns); quality: max ||Phi_k||_2 /
+        complex: unit-norm eigenvectors (columns); quality: max ||Phi_k||_F /
         min |lambda|, the ratio by which round-off on the largest entries is
         amplified relative to the smallest multiplier; rel_change (n,) or None:
         first-order |d mu / mu| for ``perturbation`` (inf where the eigenvector
@@ -189,7 +189,7 @@ def lifted_eig(segments: np.ndarray, snap: float,
         angle = np.where(real_neg, np.pi, angle)
     norms = np.linalg.norm(v0, axis=0)
     vectors = v0 / np.where(norms > 0, norms, 1.0)
-    seg_norm = float(np.max(np.linalg.norm(segments, ord=2, axis=(1, 2))))
+    seg_norm = float(np.max(np.linalg.norm(segments, axis=(1, 2))))
     with np.errstate(over="ignore", divide="ignore"):
         quality = min(seg_norm / max(float(np.min(np.abs(lam))), tiny), 1e300)
     rel_change = None

@@ -808,9 +808,10 @@ class PeriodicSystem(ResultIO):
             diff = segs - prev
             E = diff / ((n_steps / n_prev) ** p - 1.0)
             eig = _num.lifted_eig(segs + E, _EDGE_SNAP_MONODROMY, perturbation=E)
-            seg_norms = np.linalg.norm(segs, ord=2, axis=(1, 2))
-            rel_diff = float(np.max(np.linalg.norm(diff, ord=2, axis=(1, 2)) / seg_norms))
-            est_mat = float(np.max(np.linalg.norm(E, ord=2, axis=(1, 2)) / seg_norms))
+            # Frobenius norms: within sqrt(n) of the 2-norm, and no SVD per pass.
+            seg_norms = np.linalg.norm(segs, axis=(1, 2))
+            rel_diff = float(np.max(np.linalg.norm(diff, axis=(1, 2)) / seg_norms))
+            est_mat = float(np.max(np.linalg.norm(E, axis=(1, 2)) / seg_norms))
             est_mu = float(np.max(eig.rel_change))
             spread = float(np.max(eig.log_abs) - np.min(eig.log_abs))
             tol_mat = max(rtol / math.exp(min(spread / m, 700.0)), 1e-13)
