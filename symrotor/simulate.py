@@ -39,6 +39,10 @@ __all__ = ["FeedbackLaw", "SimulationError", "SimulationResult", "simulate"]
 
 #: Steps per chunk (one compiled call) for models without a rotor.
 CHUNK_STEPS_NO_ROTOR = 256
+#: Flat SX graphs up to this size get a second common-subexpression pass (it takes
+#: about 1 s per 60k instructions; larger graphs come from MX models whose sharing
+#: the MX pass before expansion already found).
+SX_CSE_MAX_INSTRUCTIONS = 20_000
 #: Minimum interval between two progress lines [s].
 PROGRESS_INTERVAL = 2.0
 
@@ -297,8 +301,17 @@ def _evaluate_callable(plan: _InputPlan, model: SymbolicModel, times: np.ndarray
 
 
 # -- symbolic pieces -------------------------------------------------------------------
-def _closed_loop(model: SymbolicModel, plan: _InputPlan):
-    """Functions (X, t, u_base) -> Xdot and (X, t, u_base) -> (y, u) of the augmented state."""
+def _inline(fun: ca.Function, args: list) -> list:
+    """Call ``fun`` on MX ``args``: an MX Function is inlined (so that common
+    subexpression elimination can share its nodes with other calls), an SX Function
+    stays one call node (inlining it on MX would make one MX node per SX operation)."""
+    if fun.is_a("MXFunction"):
+        return fun.call(args, True, False)
+    return fun.call(args)
+
+
+def _closed_loop_expressions(model: SymbolicModel, plan: _InputPlan):
+    """MX symbols (X, t, u_base) and expressions (Xdot, y, u) of the augmented state."""
     nx = model.n_states
     nc = len(plan.function.state_names) if plan.kind == "feedback" else 0
     X = ca.MX.sym("X", nx + nc)
@@ -307,48 +320,107 @@ def _closed_loop(model: SymbolicModel, plan: _InputPlan):
     x, xc = X[:nx], X[nx:]
     u = ub
     if plan.kind == "casadi":
-        u = u + plan.function(t)
+        u = u + _inline(plan.function, [t])[0]
     if plan.kind == "feedback":
         law = plan.function
         select = np.zeros((model.n_inputs, len(law.input_names)))
         for j, name in enumerate(law.input_names):
             select[model.input_names.index(name), j] = 1.0
-        u = u + ca.mtimes(ca.DM(select), law.hc(xc, t))
-    rates = [model.f(x, u, t)]
-    y = model.g(x, u, t)
+        u = u + ca.mtimes(ca.DM(select), _inline(law.hc, [xc, t])[0])
+    rates = _inline(model.f, [x, u, t])
+    y = _inline(model.g, [x, u, t])[0]
     if plan.kind == "feedback":
         measured = ca.vertcat(*[y[model.output_names.index(n)] for n in law.output_names])
-        rates.append(law.fc(xc, measured, t))
-    rate = ca.Function("rate", [X, t, ub], [ca.vertcat(*rates)])
-    record = ca.Function("record", [X, t, ub], [y, u])
-    return rate, record, nx + nc
+        rates += _inline(law.fc, [xc, measured, t])
+    return [X, t, ub], [ca.vertcat(*rates), y, u], nx + nc
 
 
-def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int) -> ca.Function:
-    """Compiled (X0, D) -> (X, Y, U) for ``n_steps`` RK4 steps; column k of D is
-    [t_k, h_k, u_base(t_k), u_base(t_k + h_k/2), u_base(t_k + h_k)]."""
-    rate, record, n_aug = _closed_loop(model, plan)
+def _closed_loop(model: SymbolicModel, plan: _InputPlan):
+    """MX Functions (X, t, u_base) -> Xdot and (X, t, u_base) -> (y, u) of the augmented
+    state (differentiable: CVODES uses them)."""
+    inputs, (rate, y, u), n_aug = _closed_loop_expressions(model, plan)
+    return (ca.Function("rate", inputs, [rate]), ca.Function("record", inputs, [y, u]),
+            n_aug)
+
+
+def _isolate_linear_solves(outputs: list, inputs: list) -> list:
+    """``outputs`` with every top-level linear solve ``A \\ b`` moved into its own MX
+    Function called as one node (``never_inline``): SX has no linear-solver node, so
+    this is what lets the rest of the graph be expanded to SX, while the solve keeps
+    the model's own solver (same plugin, same numbers)."""
+    graph = ca.Function("graph", inputs, outputs)
+    solves = [graph.instruction_MX(k) for k in range(graph.n_instructions())
+              if graph.instruction_id(k) == ca.OP_SOLVE]
+    calls = []
+    for i, node in enumerate(solves):
+        b, A = node.dep(0), node.dep(1)
+        b_sym = ca.MX.sym("b", b.sparsity())
+        A_sym = ca.MX.sym("A", A.sparsity())
+        body = ca.graph_substitute(node, [b, A], [b_sym, A_sym])
+        solve = ca.Function(f"linear_solve{i}", [A_sym, b_sym], [body], {"never_inline": True})
+        calls.append(solve(A, b))
+    return ca.graph_substitute(outputs, solves, calls) if solves else outputs
+
+
+def _fast_function(name: str, inputs: list, outputs: list) -> ca.Function:
+    """A Function of MX ``inputs`` -> ``outputs`` arranged for fast evaluation.
+
+    Common subexpressions are merged in MX first (so outputs that repeat work already
+    done for others, e.g. the model outputs g next to the rates f, cost little), then
+    the graph is expanded to one flat SX graph with the linear solves kept as calls:
+    no MX call boundaries, copies or sparsity projections are left at run time (for
+    the default helicopter the rates cost about 20 us instead of 27 us per call). A
+    graph that cannot be expanded (e.g. it holds a Callback or an integrator) stays MX.
+    """
+    outputs = ca.cse(outputs)
+    mx = ca.Function(name, inputs, outputs)
+    try:
+        flat = ca.Function(name, inputs, _isolate_linear_solves(outputs, inputs)).expand()
+    except RuntimeError:
+        return mx
+    if flat.n_instructions() <= SX_CSE_MAX_INSTRUCTIONS:
+        # SX Functions called on MX stay separate call nodes above (f and g of an SX
+        # model repeat each other's work): merge them now that the graph is flat.
+        sx_in = flat.sx_in()
+        flat = ca.Function(name, sx_in, ca.cse(flat.call(sx_in)))
+    return flat
+
+
+def _stage_functions(model: SymbolicModel, plan: _InputPlan):
+    """Fast (X, t, u_base) -> (Xdot, y, u) for the first Runge-Kutta stage (whose point
+    is also the recorded one) and (X, t, u_base) -> Xdot for the other three."""
+    inputs, outputs, n_aug = _closed_loop_expressions(model, plan)
+    return (_fast_function("rate_record", inputs, outputs),
+            _fast_function("rate", inputs, outputs[:1]), n_aug)
+
+
+def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
+    """Compiled (X0, D) -> (X, Y, U) for ``n_steps`` RK4 steps, and the uncompiled
+    (X, t, u_base) -> (Xdot, y, u). Column k of D is
+    [t_k, h_k, u_base(t_k), u_base(t_k + h_k/2), u_base(t_k + h_k)]; column k of X is
+    the state at t_k + h_k, columns k of Y and U the outputs and inputs at t_k (they
+    share the evaluation of the first stage k1 = f(x_k): outputs at no extra cost)."""
+    rate_record, rate, n_aug = _stage_functions(model, plan)
     nu = model.n_inputs
     X = ca.MX.sym("X", n_aug)
     d = ca.MX.sym("d", 2 + 3 * nu)
     t, h = d[0], d[1]
     u0, u_half, u1 = d[2:2 + nu], d[2 + nu:2 + 2 * nu], d[2 + 2 * nu:]
-    k1 = rate(X, t, u0)
+    k1, y, u = rate_record(X, t, u0)
     k2 = rate(X + h / 2 * k1, t + h / 2, u_half)
     k3 = rate(X + h / 2 * k2, t + h / 2, u_half)
     k4 = rate(X + h * k3, t + h, u1)
     X_next = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    y, u = record(X_next, t + h, u1)
     step = ca.Function("rk4_step", [X, d], [X_next, y, u])
     label = re.sub(r"\W", "_", model.name)
     chunk = step.mapaccum(f"sim_{label}_{plan.kind}_rk4x{n_steps}", n_steps)
-    return compiled(chunk)
+    return compiled(chunk), rate_record
 
 
 _chunk_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _cached_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int) -> ca.Function:
+def _cached_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
     # Keep the plan's function object in the value so that its id stays unique.
     per_model = _chunk_cache.setdefault(model, {})
     key = (*plan.key, n_steps)
@@ -478,17 +550,18 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     X0 = np.concatenate([x0, law.initial_state]) if law else x0
     wall_start = time.perf_counter()
 
-    rate, record, n_aug = _closed_loop(model, plan)
-    y0, u_start = record(X0, t0, _stage_inputs(plan, model, np.array([t0]))[:, 0])
+    # Outputs and inputs are recorded at the start of each step (from the first
+    # Runge-Kutta stage); the point where the run stops gets one more evaluation.
     history_X = [X0[:, None]]
-    history_Y = [np.asarray(y0).reshape(-1, 1)]
-    history_U = [np.asarray(u_start).reshape(-1, 1)]
-    times = [np.array([t0])]
-
-    advance = (_rk4_advance(model, plan, chunk_steps) if method == "rk4"
-               else _cvodes_advance(model, plan, rate, record, n_aug, rtol, atol))
+    history_Y, history_U, times = [], [], []
+    if method == "rk4":
+        advance, rate_record = _rk4_advance(model, plan, chunk_steps)
+    else:
+        rate, record, n_aug = _closed_loop(model, plan)
+        advance = _cvodes_advance(model, plan, rate, record, n_aug, rtol, atol)
+        rate_record = None
     meter = _Progress(progress, t0, t_final)
-    X = X0
+    X, t_now = X0, t0
     status, message = "finished", ""
     for first in range(0, n_steps, chunk_steps):
         count = min(chunk_steps, n_steps - first)
@@ -505,20 +578,32 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
         if not finite.all():
             j = int(np.argmin(finite))
             bad = _first_non_finite(Xs[:, j], model.state_names + (law.state_names if law else ()))
-            kept = ends[j - 1] if j > 0 else c_starts[0]
             status = "non-finite state"
             message = (f"state {bad!r} became non-finite at t = {ends[j]:.6g} s "
                        f"(step {first + j + 1} of {n_steps}); the history is kept up to "
-                       f"t = {kept:.6g} s. Try a smaller step or check the inputs.")
-            Xs, Ys, Us, ends = Xs[:, :j], Ys[:, :j], Us[:, :j], ends[:j]
+                       f"t = {c_starts[j]:.6g} s. Try a smaller step or check the inputs.")
+            # states after steps 0..j-1; outputs at the starts of steps 0..j, the last
+            # of which is the last finite state
+            history_X.append(Xs[:, :j])
+            history_Y.append(Ys[:, :j + 1])
+            history_U.append(Us[:, :j + 1])
+            times.append(c_starts[:j + 1])
+            break
         history_X.append(Xs)
         history_Y.append(Ys)
         history_U.append(Us)
-        times.append(ends)
-        if status != "finished":
-            break
+        times.append(c_starts)
         X = Xs[:, -1]
-        meter.update(ends[-1])
+        t_now = starts[first + count] if first + count < n_steps else t_final
+        meter.update(t_now)
+    if status != "non-finite state":  # outputs at the last state (end, or CVODES failure)
+        if rate_record is None:
+            rate_record = _closed_loop(model, plan)[1]
+        *_, y_end, u_end = rate_record(X, t_now,
+                                       _stage_inputs(plan, model, np.array([t_now]))[:, 0])
+        history_Y.append(np.asarray(y_end).reshape(-1, 1))
+        history_U.append(np.asarray(u_end).reshape(-1, 1))
+        times.append(np.array([t_now]))
     t_all = np.concatenate(times)
     meter.finish(t_all[-1])
     X_all = np.concatenate(history_X, axis=1).T
@@ -546,8 +631,10 @@ def _stage_inputs(plan: _InputPlan, model: SymbolicModel, times: np.ndarray) -> 
     return np.repeat(plan.base[:, None], times.size, axis=1)
 
 
-def _rk4_advance(model, plan, chunk_steps) -> Callable:
-    fun = _cached_chunk(model, plan, chunk_steps)
+def _rk4_advance(model, plan, chunk_steps):
+    """(advance, rate_record): advance(X, starts, steps) -> (X at the step ends, outputs
+    and inputs at the step starts) over one chunk."""
+    fun, rate_record = _cached_chunk(model, plan, chunk_steps)
 
     def advance(X, starts, steps):
         count = starts.size
@@ -562,7 +649,7 @@ def _rk4_advance(model, plan, chunk_steps) -> Callable:
         Xs, Ys, Us = (np.asarray(v) for v in fun(X, data))
         return Xs[:, :count], Ys[:, :count], Us[:, :count]
 
-    return advance
+    return advance, rate_record
 
 
 def _cvodes_advance(model, plan, rate, record, n_aug, rtol, atol) -> Callable:
@@ -582,10 +669,11 @@ def _cvodes_advance(model, plan, rate, record, n_aug, rtol, atol) -> Callable:
                                               list(grid), opts)
         params = np.concatenate([[starts[0]], plan.base])
         Xs = np.asarray(integrators[grid](x0=X0, p=params)["xf"])
-        ends = starts + steps
-        rec = record.map(ends.size)
-        Ys, Us = (np.asarray(v) for v in rec(Xs, ends[None, :],
-                                             np.repeat(plan.base[:, None], ends.size, axis=1)))
+        # outputs at the step starts, as the Runge-Kutta path records them
+        at_starts = np.column_stack([X0, Xs[:, :-1]])
+        rec = record.map(starts.size)
+        Ys, Us = (np.asarray(v) for v in rec(at_starts, starts[None, :],
+                                             np.repeat(plan.base[:, None], starts.size, axis=1)))
         return Xs, Ys, Us
 
     return advance
