@@ -651,7 +651,8 @@ def _solve(problem: TrimProblem, max_iter: int, print_level: int):
                        hessian="limited-memory")
     info = {"status": sol.status, "iterations": sol.iterations,
             "seconds": time.perf_counter() - start, "n_unknowns": int(problem.guess.size),
-            "n_samples": int(hb.n_samples)}
+            "n_samples": int(hb.n_samples),
+            "physics_samples": int(hb.physics_sample_times.size)}
     result = _result(problem, sol.solution, sol.residual, sol.max_scaled_residual,
                      sol.success, info)
     if sol.success:
