@@ -627,7 +627,8 @@ class PeriodicSystem(ResultIO):
             Monodromy: number of equal segments whose transition matrices are kept
             (the block-cyclic lifted eigenproblem is used for more than one). Default:
             chosen automatically, 1 unless the multipliers span more magnitude than one
-            product keeps (multiplier magnitude ratio above 1e3 per segment).
+            product keeps (multiplier magnitude ratio above 1e3 per segment; first
+            guessed from the averaged system's exponents, then checked).
         max_steps : int
             Monodromy: most integration steps over the period.
         harmonics : int, optional
@@ -688,7 +689,12 @@ class PeriodicSystem(ResultIO):
         sim = lambda M: M / scale[:, None] * scale[None, :]
         M0b, Mcb, Msb = sim(M0), sim(Mc), sim(Ms)
         # Starting resolution from the fastest dynamics seen at 16 sample times and
-        # the highest harmonic of A.
+        # the highest harmonic of A that is not negligible (linearized models carry
+        # many harmonics at round-off or 1e-4 level; the step control resolves them if
+        # they matter, the a priori count need not).
+        mags = np.max(np.abs(self.A_coefficients[K:]), axis=(1, 2))
+        significant = np.nonzero(mags[1:] > 1e-3 * max(float(np.max(mags)), 1e-300))[0]
+        K_eff = int(significant[-1]) + 1 if significant.size else 0
         phase = np.outer(np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False), np.arange(1, K + 1))
         sample = M0b + np.tensordot(np.cos(phase), Mcb, axes=1) \
             + np.tensordot(np.sin(phase), Msb, axes=1)
@@ -715,7 +721,7 @@ class PeriodicSystem(ResultIO):
             # (eigenfrequencies up to 400 rad/s, 3 harmonics); the step control then
             # corrects the count for the problem at hand.
             theta = min(0.4 * (rtol / 1e-9) ** (1.0 / p), 2.0)
-            n_coarse = max(2, math.ceil(max(rho, K * w) * T / theta / 2.0))
+            n_coarse = max(2, math.ceil(max(rho, K_eff * w) * T / theta / 2.0))
         else:
             p = int(order)
 
@@ -728,12 +734,19 @@ class PeriodicSystem(ResultIO):
                 steps = _num.step_propagators(evaluate, 0.0, T, n_steps, p // 2)
                 return _num.segment_products(steps, m)
 
-            n_coarse = max(4, math.ceil(rho * T / 2.0), 2 * K)
+            n_coarse = max(4, math.ceil(rho * T / 2.0), 2 * K_eff)
         # Largest ratio |mu_max / mu_min| per segment. The integration error of a
         # segment matrix is relative to its norm, so it reaches the smallest root
         # lambda amplified by this ratio.
         ratio_max = 1e3
-        m = int(segments) if segments is not None else 1
+        if segments is not None:
+            m = int(segments)
+        else:
+            # A priori segment count from the spread of the averaged system's
+            # exponents (the multipliers' spread is checked after the run).
+            re_avg = np.linalg.eigvals(M0b).real
+            m = self._segments_needed(T * float(np.max(re_avg) - np.min(re_avg)), 1,
+                                      ratio_max)
         tried: list[int] = []
         run = None
         while True:
@@ -750,7 +763,7 @@ class PeriodicSystem(ResultIO):
                 break
             # Small multipliers were lost to round-off in the product: keep more
             # segment transition matrices and redo the accuracy control with them.
-            m, n_coarse = m_needed, run["n_steps"]
+            m, n_coarse = m_needed, run["n_coarse"]
         if not run["converged"]:
             warnings.warn(
                 f"monodromy: estimated relative error {run['error_estimate']:.3g} of the "
@@ -815,7 +828,7 @@ class PeriodicSystem(ResultIO):
             est_mu = float(np.max(eig.rel_change))
             spread = float(np.max(eig.log_abs) - np.min(eig.log_abs))
             tol_mat = max(rtol / math.exp(min(spread / m, 700.0)), 1e-13)
-            run.update(n_steps=n_steps, log_abs=eig.log_abs, angle=eig.angle,
+            run.update(n_steps=n_steps, n_coarse=n_prev, log_abs=eig.log_abs, angle=eig.angle,
                        vectors=eig.vectors, error_estimate=min(est_mu, est_mat * math.exp(
                            min(spread / m, 700.0))),
                        matrix_error_estimate=est_mat)
@@ -831,8 +844,8 @@ class PeriodicSystem(ResultIO):
             n_steps = m * math.ceil(grow * n_steps / m)
         if "n_steps" not in run:  # max_steps too small for a pair: one estimate-free pass
             eig = _num.lifted_eig(prev, _EDGE_SNAP_MONODROMY)
-            run.update(n_steps=n_prev, log_abs=eig.log_abs, angle=eig.angle,
-                       vectors=eig.vectors)
+            run.update(n_steps=n_prev, n_coarse=n_prev, log_abs=eig.log_abs,
+                       angle=eig.angle, vectors=eig.vectors)
         return run
 
     def hill_matrix(self, harmonics: int) -> np.ndarray:
