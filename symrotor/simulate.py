@@ -635,19 +635,32 @@ def _rk4_advance(model, plan, chunk_steps):
     """(advance, rate_record): advance(X, starts, steps) -> (X at the step ends, outputs
     and inputs at the step starts) over one chunk."""
     fun, rate_record = _cached_chunk(model, plan, chunk_steps)
+    # Evaluate on preallocated numpy buffers: converting the chunk's results from
+    # casadi.DM to numpy took ~8% of a helicopter run.
+    n = chunk_steps
+    X_in = np.zeros(fun.nnz_in(0))
+    data = np.zeros((fun.size1_in(1), n), order="F")
+    results = [np.zeros((fun.size1_out(i), n), order="F") for i in range(fun.n_out())]
+    buffer, evaluate = fun.buffer()
+    buffer.set_arg(0, memoryview(X_in))
+    buffer.set_arg(1, memoryview(data.reshape(-1, order="F")))
+    for i, res in enumerate(results):
+        buffer.set_res(i, memoryview(res.reshape(-1, order="F")))
 
     def advance(X, starts, steps):
         count = starts.size
         # pad a short last chunk with zero-length steps (they leave X unchanged)
-        pad = chunk_steps - count
+        pad = n - count
         t_pad = np.concatenate([starts, np.full(pad, starts[-1] + steps[-1])])
         h_pad = np.concatenate([steps, np.zeros(pad)])
         stage_times = np.concatenate([t_pad, t_pad + h_pad / 2, t_pad + h_pad])
         base = _stage_inputs(plan, model, stage_times)
-        n = chunk_steps
-        data = np.vstack([t_pad, h_pad, base[:, :n], base[:, n:2 * n], base[:, 2 * n:]])
-        Xs, Ys, Us = (np.asarray(v) for v in fun(X, data))
-        return Xs[:, :count], Ys[:, :count], Us[:, :count]
+        X_in[:] = X
+        data[:] = np.vstack([t_pad, h_pad, base[:, :n], base[:, n:2 * n], base[:, 2 * n:]])
+        evaluate()
+        if buffer.ret() != 0:
+            raise RuntimeError(f"evaluation of {fun.name()} failed (code {buffer.ret()})")
+        return tuple(res[:, :count].copy() for res in results)
 
     return advance, rate_record
 
