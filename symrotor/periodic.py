@@ -778,7 +778,7 @@ class PeriodicSystem(ResultIO):
                 "n_segments": int(run["m"]), "rtol": float(rtol),
                 "error_estimate": float(run["error_estimate"]),
                 "matrix_error_estimate": float(run["matrix_error_estimate"]),
-                "extrapolated": True, "steps_tried": tried,
+                "extrapolated": bool(run["extrapolated"]), "steps_tried": tried,
                 "converged": bool(run["converged"]), "liouville_defect": defect}
         return self._result(run["log_abs"], run["angle"], vectors, "monodromy",
                             run["n_steps"], info)
@@ -797,7 +797,8 @@ class PeriodicSystem(ResultIO):
 
         Richardson (global error ~ C h^p): with step counts N1 < N2 = r N1 on the same
         segment boundaries, the error of the N2 result is E = (Phi(N2) - Phi(N1)) /
-        (r^p - 1); Phi(N2) + E is the extrapolated result that is returned. Its
+        (r^p - 1); Phi(N2) + E is the extrapolated result that is returned (when
+        accepted; otherwise Phi(N2) of the last count is returned). Its
         eigenvalues are taken with their first-order changes under E, i.e. the
         estimated relative errors of the N2 multipliers (an overestimate for the
         extrapolated ones). Accepted when these are <= rtol; or, for multipliers too
@@ -843,9 +844,14 @@ class PeriodicSystem(ResultIO):
             n_prev, prev = n_steps, segs
             n_steps = m * math.ceil(grow * n_steps / m)
         if "n_steps" not in run:  # max_steps too small for a pair: one estimate-free pass
-            eig = _num.lifted_eig(prev, _EDGE_SNAP_MONODROMY)
-            run.update(n_steps=n_prev, n_coarse=n_prev, log_abs=eig.log_abs,
-                       angle=eig.angle, vectors=eig.vectors)
+            segs, n_steps = prev, n_prev
+            run.update(n_steps=n_prev, n_coarse=n_prev)
+        if not run["converged"]:
+            # Far from the asymptotic regime the extrapolation can be worse than the
+            # finer result: return the finer result itself, with its estimate.
+            eig = _num.lifted_eig(segs, _EDGE_SNAP_MONODROMY)
+            run.update(log_abs=eig.log_abs, angle=eig.angle, vectors=eig.vectors)
+        run["extrapolated"] = run["converged"]
         return run
 
     def hill_matrix(self, harmonics: int) -> np.ndarray:

@@ -75,14 +75,17 @@ def test_floquet_result_api():
     assert res.plot().axes
 
 
-def test_step_count_follows_order():
-    # Order-8 scheme: error ~ h^8, so tightening rtol by 1e6 needs ~ (1e6)^(1/8) = 5.6x
-    # the steps; the step control may overshoot each target by its 20 % margin and the
-    # rounding of its jumps (factor < 2 each way).
+@pytest.mark.parametrize("order", [None, 8])
+def test_step_count_follows_order(order):
+    # Error ~ h^p (p = 6 for the default Magnus scheme, 8 for Gauss-Legendre order 8),
+    # so tightening rtol by 1e6 needs ~ (1e6)^(1/p) = 10 or 5.6 times the steps; the
+    # step control may overshoot each target by its 10 % margin, its x1.25 minimum
+    # growth and the rounding of the first count (factor < 2 each way).
     sys_ = mathieu_system(5.0, 2.0)
-    loose, tight = sys_.floquet(rtol=1e-6), sys_.floquet(rtol=1e-12)
+    loose, tight = sys_.floquet(rtol=1e-6, order=order), sys_.floquet(rtol=1e-12, order=order)
+    expected = 1e6 ** (1.0 / tight.info["order"])
     ratio = tight.n_steps / loose.n_steps
-    assert 5.6 / 2 < ratio < 5.6 * 2
+    assert expected / 2 < ratio < expected * 2
     assert tight.info["error_estimate"] <= 1e-12 and tight.info["converged"]
     assert abs(tight.exponents.real - loose.exponents.real).max() < 1e-5
 

@@ -1,0 +1,96 @@
+"""Kernels of the monodromy: Taylor exponential, Magnus order, multiplier sensitivities.
+
+References: closed-form exponentials (rotations, Jordan blocks) and scipy.linalg.expm;
+the closed-form monodromy exp(B T) of a rotating-frame system (see
+tests/validation/test_floquet_error_control.py); eigenvalues of perturbed matrices
+(first-order perturbation theory, checked against the exact change).
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from symrotor import _floquet_magnus as mg
+from symrotor import _floquet_numerics as num
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+from test_floquet_error_control import _rotating_frame_system  # noqa: E402
+
+EPS = np.finfo(float).eps
+
+
+@pytest.mark.parametrize("scale", [0.01, 0.3, 1.0, 2.0])
+def test_taylor_exponential_against_scipy(scale):
+    # Truncation bounded by tol (absolute, 1-norm); evaluation round-off ~ eps times
+    # the sum of the terms' norms, <= exp(||X||) ~ 10 here: 1e3 eps allowed.
+    rng = np.random.default_rng(0)
+    X = scale * rng.standard_normal((4, 5, 5)) / np.sqrt(5)
+    tol = 1e-14
+    E = mg.expm_taylor(X, tol)
+    for Xi, Ei in zip(X, E, strict=True):
+        assert np.linalg.norm(Ei - expm(Xi), 1) <= tol + 1e3 * EPS * np.linalg.norm(expm(Xi), 1)
+
+
+def test_taylor_exponential_with_squaring_closed_forms():
+    # Rotation generator theta J (exp = rotation by theta) and a Jordan block
+    # [[a, b], [0, a]] (exp = e^a [[1, b], [0, 1]]); ||X|| ~ 40 forces scaling and
+    # squaring (degree 20 alone would need alpha < ~7). s ~ 4 squarings amplify the
+    # relative rounding error ~ 2^s: 1e3 eps allowed.
+    theta, a, b = 40.0, -3.0, 30.0
+    X = np.array([[[0.0, -theta], [theta, 0.0]], [[a, b], [0.0, a]]])
+    E = mg.expm_taylor(X, 1e-15)
+    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    jordan = np.exp(a) * np.array([[1.0, b], [0.0, 1.0]])
+    np.testing.assert_allclose(E[0], rot, atol=1e3 * EPS)
+    np.testing.assert_allclose(E[1], jordan, atol=1e3 * EPS * np.abs(jordan).max())
+
+
+def test_magnus_scheme_is_sixth_order():
+    # Multiplier error against the closed form exp(lambda T): halving h divides it by
+    # 2^6 = 64 in the asymptotic regime; the next term (h^8) changes the ratio by
+    # ~ 2^-2 relative at these step counts, so 64 / 1.5 .. 64 * 1.5.
+    sys_, exact = _rotating_frame_system()
+    M0, Mc, Ms = sys_.trigonometric("A")
+    coefficients = mg.trig_basis_coefficients(M0, Mc, Ms)
+    errors = []
+    for n_steps in (200, 400):
+        phi = mg.segment_transitions(coefficients, sys_.omega, Mc.shape[0], sys_.period,
+                                     n_steps, 1, 1e-17)[0]
+        mu = np.linalg.eigvals(phi)
+        errors.append(max(np.min(np.abs(exact - m)) / abs(m) for m in mu))
+    assert 64 / 1.5 < errors[0] / errors[1] < 64 * 1.5
+
+
+def _matched_rel_change(mu0, mu1):
+    return np.array([np.min(np.abs(mu1 - m)) / abs(m) for m in mu0])
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_first_order_multiplier_changes(m):
+    # Perturbation of size delta = 1e-7 relative: the first-order estimate differs from
+    # the exact change by O(delta^2 kappa^2) ~ 1e-14 absolute here, i.e. 1e-4 relative
+    # of changes ~ 1e-7.
+    rng = np.random.default_rng(5 + m)
+    n = 4
+    segments = np.eye(n) + 0.4 * rng.standard_normal((m, n, n))
+    delta = 1e-7 * rng.standard_normal((m, n, n))
+    eig = num.lifted_eig(segments, 1e-9, perturbation=delta)
+    mu = np.exp(eig.log_abs + 1j * eig.angle)
+    product = np.linalg.multi_dot(list(segments[::-1])) if m > 1 else segments[0]
+    perturbed = (np.linalg.multi_dot(list((segments + delta)[::-1])) if m > 1
+                 else segments[0] + delta[0])
+    np.testing.assert_allclose(np.sort(np.abs(mu)), np.sort(np.abs(np.linalg.eigvals(product))),
+                               rtol=1e-12)
+    exact_change = _matched_rel_change(mu, np.linalg.eigvals(perturbed))
+    np.testing.assert_allclose(eig.rel_change, exact_change, rtol=1e-4, atol=1e-15)
+
+
+def test_first_order_change_of_a_defective_matrix_is_infinite_or_large():
+    # A Jordan block has no eigenvector basis: the first-order estimate must not claim
+    # a small change (the real change is ~ sqrt(delta)).
+    J = np.array([[[1.0, 1.0], [0.0, 1.0]]])
+    eig = num.lifted_eig(J, 1e-9, perturbation=np.full((1, 2, 2), 1e-10))
+    assert np.all(eig.rel_change > 1e-6)
