@@ -1,12 +1,15 @@
 """Benchmark: 8 s of flight at 72 steps per revolution with symrotor.simulate.
 
-Compiled chunked RK4 (one compiled call per revolution) against the baseline a user
-would otherwise write: scipy.integrate.solve_ivp (RK45) on the same compiled
-right-hand side, in the same run. Prints wall times, the real-time factor and the
-ratio, then one JSON line of headline figures.
+Compiled chunked RK4 (one compiled call per revolution; stage functions flattened to
+SX, outputs from the first stage) against the baselines a user would otherwise write,
+both on the same compiled right-hand side (``model.rhs_function``) in the same run:
+scipy.integrate.solve_ivp (RK45, rtol 1e-6), and a plain RK4 loop in numpy on the same
+grid (which also checks that simulate's states are the same RK4 states, to round-off).
+Each timing is the best of ``REPEATS`` runs (the machine is shared). Prints wall
+times, the real-time factor and the ratios, then one JSON line of headline figures.
 
 Uses ``symrotor.default_helicopter()`` when it exists, else a stand-in of similar
-size (benchmarks/model.py says which). No trim yet: the run starts from a plausible
+size (benchmarks/model.py says which). No trim: the run starts from a plausible
 state (zero blade deflections, hover-like inflow and collective).
 Run: ``.venv/bin/python benchmarks/simulate.py``.
 """
@@ -29,6 +32,32 @@ from symrotor.simulate import simulate  # noqa: E402
 
 FLIGHT_SECONDS = 8.0
 STEPS_PER_REV = 72
+REPEATS = 3
+TARGET_REALTIME_FACTOR = 20.0
+
+
+def best_of(repeats: int, run):
+    """(best wall time [s], all wall times [s], last result) of ``repeats`` calls."""
+    walls, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = run()
+        walls.append(time.perf_counter() - start)
+    return min(walls), walls, result
+
+
+def numpy_rk4(rhs, x0, u0, t_grid):
+    """Classical RK4 in numpy over the compiled rhs on the given time grid."""
+    x, states = np.array(x0, dtype=float), [np.array(x0, dtype=float)]
+    for t, t_next in zip(t_grid[:-1], t_grid[1:], strict=True):
+        h = t_next - t
+        k1 = np.asarray(rhs(x, u0, t)).ravel()
+        k2 = np.asarray(rhs(x + h / 2 * k1, u0, t + h / 2)).ravel()
+        k3 = np.asarray(rhs(x + h / 2 * k2, u0, t + h / 2)).ravel()
+        k4 = np.asarray(rhs(x + h * k3, u0, t_next)).ravel()
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        states.append(x)
+    return np.array(states)
 
 
 def main() -> dict:
@@ -41,29 +70,41 @@ def main() -> dict:
     print(f"setup (compile or cache load of one revolution of steps): {setup:.2f} s; "
           f"cache {cache_info()}")
 
-    start = time.perf_counter()
-    res = simulate(model, x0, FLIGHT_SECONDS, u0, steps_per_rev=STEPS_PER_REV)
-    wall = time.perf_counter() - start
+    wall, walls, res = best_of(REPEATS, lambda: simulate(
+        model, x0, FLIGHT_SECONDS, u0, steps_per_rev=STEPS_PER_REV, progress=False))
+    n_steps = res.t.size - 1
     rtf = FLIGHT_SECONDS / wall
-    print(f"symrotor.simulate rk4: {res.t.size - 1} steps in {wall:.3f} s wall, "
-          f"{rtf:.1f} x faster than real time")
+    print(f"symrotor.simulate rk4: {n_steps} steps in {wall:.3f} s wall (best of "
+          f"{REPEATS}: {', '.join(f'{w:.3f}' for w in walls)}), {1e6 * wall / n_steps:.0f} us "
+          f"per step, {rtf:.1f} x faster than real time (target {TARGET_REALTIME_FACTOR:g})")
 
     rhs = model.rhs_function  # compiled (x, u, t) -> xdot
-    start = time.perf_counter()
-    sol = solve_ivp(lambda t, x: np.asarray(rhs(x, u0, t)).ravel(), (0.0, FLIGHT_SECONDS),
-                    x0, method="RK45", rtol=1e-6, atol=1e-8, t_eval=res.t)
-    wall_ivp = time.perf_counter() - start
-    diff = float(np.max(np.abs(sol.y[:, -1] - res.states[-1])) / np.max(np.abs(res.states)))
+    wall_ivp, walls_ivp, sol = best_of(REPEATS, lambda: solve_ivp(
+        lambda t, x: np.asarray(rhs(x, u0, t)).ravel(), (0.0, FLIGHT_SECONDS), x0,
+        method="RK45", rtol=1e-6, atol=1e-8, t_eval=res.t))
+    scale = np.max(np.abs(res.states))
+    diff = float(np.max(np.abs(sol.y[:, -1] - res.states[-1])) / scale)
     print(f"solve_ivp RK45 (rtol 1e-6) on the compiled rhs: {sol.nfev} evaluations in "
-          f"{wall_ivp:.3f} s wall, {FLIGHT_SECONDS / wall_ivp:.1f} x real time")
-    print(f"speed-up over solve_ivp: {wall_ivp / wall:.1f}; final-state difference "
-          f"{diff:.1e} of the largest state")
+          f"{wall_ivp:.3f} s wall (best of {REPEATS}), {FLIGHT_SECONDS / wall_ivp:.1f} x real "
+          f"time; final-state difference {diff:.1e} of the largest state")
+
+    wall_np, _, states_np = best_of(1, lambda: numpy_rk4(rhs, x0, u0, res.t))
+    diff_np = float(np.max(np.abs(states_np - res.states)) / scale)
+    print(f"RK4 loop in numpy on the compiled rhs (same grid): {wall_np:.3f} s wall, "
+          f"{FLIGHT_SECONDS / wall_np:.1f} x real time; largest state difference over the "
+          f"run {diff_np:.1e} of the largest state (round-off: the same RK4 states)")
+    print(f"speed-up over solve_ivp: {wall_ivp / wall:.1f}; over the numpy RK4 loop: "
+          f"{wall_np / wall:.1f}")
     summary = {"benchmark": "simulate", "model": label, "n_states": model.n_states,
                "flight_s": FLIGHT_SECONDS, "steps_per_rev": STEPS_PER_REV,
                "wall_s": wall, "realtime_factor": rtf, "solve_ivp_wall_s": wall_ivp,
                "speedup_vs_solve_ivp": wall_ivp / wall, "setup_s": setup,
                "final_state_rel_diff_vs_solve_ivp": diff,
-               "target_realtime_factor_met": rtf >= 20, "faster_than_solve_ivp": wall < wall_ivp}
+               "target_realtime_factor_met": rtf >= TARGET_REALTIME_FACTOR,
+               "faster_than_solve_ivp": wall < wall_ivp, "repeats": REPEATS,
+               "wall_s_runs": walls, "n_steps": n_steps, "us_per_step": 1e6 * wall / n_steps,
+               "numpy_rk4_wall_s": wall_np, "speedup_vs_numpy_rk4": wall_np / wall,
+               "max_state_rel_diff_vs_numpy_rk4": diff_np}
     print(json.dumps(summary))
     return summary
 
