@@ -238,11 +238,13 @@ class FloquetResult(ResultIO):
         Integration steps over the period of the accepted monodromy (0 for Hill).
     info : dict
         Method details: monodromy: ``scheme`` ("magnus" or "gauss-legendre"),
-        ``order``, ``n_segments``, ``rtol``, ``error_estimate`` (estimated relative
-        error of the multipliers of the finer count; the returned, extrapolated
-        ones are usually more accurate), ``matrix_error_estimate`` (relative, per
+        ``order``, ``switched_from_magnus`` (the default scheme predicted too many
+        steps for a strongly time-varying A(t) and Gauss-Legendre 8 took over),
+        ``n_segments``, ``rtol``, ``error_estimate`` (estimated relative error of the
+        multipliers of the finer count; the returned, extrapolated ones are usually
+        more accurate), ``matrix_error_estimate`` (relative, Frobenius norm, per
         segment transition matrix), ``extrapolated``, ``steps_tried`` (step counts
-        of every pass), ``converged``, ``liouville_defect``;
+        of every pass, all schemes), ``converged``, ``liouville_defect``;
         Hill: ``harmonics``, ``convergence_change`` [1/s] (largest change of an
         exponent from harmonics H to H+2, or None if not checked).
     """
@@ -678,6 +680,7 @@ class PeriodicSystem(ResultIO):
         if int(max_steps) != max_steps or max_steps < 2:
             raise ValueError(f"max_steps must be an integer >= 2, got {max_steps!r}")
         T, w = self.period, self.omega
+        requested_order = order
         M0, Mc, Ms = self._trig["A"]
         K = Mc.shape[0]
         # Integrate the diagonally balanced system z = S^-1 x (S: powers of 2, so the
@@ -705,25 +708,26 @@ class PeriodicSystem(ResultIO):
         for _ in range(3):
             power = power @ power
         rho = norm1 * float(np.max(np.linalg.norm(power, ord=1, axis=(1, 2)))) ** 0.125
-        if order is None:
-            p = _mg.ORDER
-            coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
+        nu = max(rho, K_eff * w)  # fastest rate seen [rad/s]
 
-            def transitions(n_steps, m, tol):
-                # Truncation of each step exponential well below the step-count target,
-                # so that the Richardson difference sees the Magnus error only.
-                return _mg.segment_transitions(coefficients, w, K, T, n_steps, m,
-                                               max(1e-3 * tol, 1e-17))
+        def scheme(order):
+            """(order p, transitions(n_steps, m, tol), a priori coarse count)."""
+            if order is None:
+                coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
 
-            # A priori count (coarse pass of the first pair): the fine pass takes
-            # h * max(rho, K w) = 0.4 (rtol / 1e-9)^(1/6), the resolution at which the
-            # sixth-order Magnus scheme met rtol = 1e-9 on the rotor-like benchmark
-            # (eigenfrequencies up to 400 rad/s, 3 harmonics); the step control then
-            # corrects the count for the problem at hand.
-            theta = min(0.4 * (rtol / 1e-9) ** (1.0 / p), 2.0)
-            n_coarse = max(2, math.ceil(max(rho, K_eff * w) * T / theta / 2.0))
-        else:
-            p = int(order)
+                def transitions(n_steps, m, tol):
+                    # Truncation of each step exponential well below the step-count
+                    # target, so that the Richardson difference sees the Magnus error.
+                    return _mg.segment_transitions(coefficients, w, K, T, n_steps, m,
+                                                   max(1e-3 * tol, 1e-17))
+
+                # A priori count (coarse pass of the first pair): the fine pass takes
+                # h * nu = 0.4 (rtol / 1e-9)^(1/6), the resolution at which the
+                # sixth-order Magnus scheme met rtol = 1e-9 on the rotor-like benchmark
+                # (eigenfrequencies up to 400 rad/s, 3 harmonics); the step control
+                # then corrects the count for the problem at hand.
+                theta = min(0.4 * (rtol / 1e-9) ** (1.0 / _mg.ORDER), 2.0)
+                return _mg.ORDER, transitions, max(2, math.ceil(nu * T / theta / 2.0))
 
             def evaluate(times):
                 phase = w * np.asarray(times)[..., None] * np.arange(1, K + 1)
@@ -731,10 +735,20 @@ class PeriodicSystem(ResultIO):
                     + np.tensordot(np.sin(phase), Msb, axes=1)
 
             def transitions(n_steps, m, tol):
-                steps = _num.step_propagators(evaluate, 0.0, T, n_steps, p // 2)
+                steps = _num.step_propagators(evaluate, 0.0, T, n_steps, order // 2)
                 return _num.segment_products(steps, m)
 
-            n_coarse = max(4, math.ceil(rho * T / 2.0), 2 * K_eff)
+            return int(order), transitions, max(4, math.ceil(rho * T / 2.0), 2 * K_eff)
+
+        p, transitions, n_coarse = scheme(order)
+        # The Magnus error grows with nested commutators of A(t) at different times:
+        # when A(t) varies strongly over a period (e.g. rotating-frame rotor models)
+        # Magnus needs many more steps than its h * nu suggests, while Gauss-Legendre
+        # still needs ~3 nu T steps at rtol 1e-9 (order 8). A Gauss-Legendre-8 step
+        # costs ~3 Magnus steps (LU of the 4n stage system), so switch when the
+        # predicted Magnus count exceeds 9 nu T (1e-9 / rtol)^(1/8).
+        switch_above = (math.ceil(9.0 * nu * T * (1e-9 / rtol) ** 0.125)
+                        if order is None else None)
         # Largest ratio |mu_max / mu_min| per segment. The integration error of a
         # segment matrix is relative to its norm, so it reaches the smallest root
         # lambda amplified by this ratio.
@@ -751,16 +765,23 @@ class PeriodicSystem(ResultIO):
         run = None
         while True:
             new_run = self._refine_monodromy(transitions, p, n_coarse, m, rtol, max_steps,
-                                             tried)
+                                             tried, switch_above)
+            if new_run.get("switch"):
+                order = 8
+                p, transitions, n_coarse = scheme(order)
+                switch_above = None
+                continue
             if run is not None and run["converged"] and not new_run["converged"]:
                 break  # the finer segmentation failed: keep the last good pass
             run = new_run
             spread = float(np.max(run["log_abs"]) - np.min(run["log_abs"]))
-            if segments is not None or not run["converged"] or len(tried) > 24:
+            if segments is not None or len(tried) > 24:
                 break
             m_needed = self._segments_needed(spread, m, ratio_max)
             if m_needed <= m or m >= run["n_steps"]:
                 break
+            if not run["converged"] and run.get("stopped_by") == "max_steps":
+                break  # more segments cannot help a count limited by max_steps
             # Small multipliers were lost to round-off in the product: keep more
             # segment transition matrices and redo the accuracy control with them.
             m, n_coarse = m_needed, run["n_coarse"]
@@ -775,6 +796,7 @@ class PeriodicSystem(ResultIO):
         vectors = run["vectors"] * scale[:, None]  # back to x = S z
         vectors = vectors / np.linalg.norm(vectors, axis=0)
         info = {"scheme": "magnus" if order is None else "gauss-legendre", "order": p,
+                "switched_from_magnus": requested_order is None and order is not None,
                 "n_segments": int(run["m"]), "rtol": float(rtol),
                 "error_estimate": float(run["error_estimate"]),
                 "matrix_error_estimate": float(run["matrix_error_estimate"]),
@@ -792,7 +814,8 @@ class PeriodicSystem(ResultIO):
         return max(2 * m, 1 << (need - 1).bit_length())
 
     @staticmethod
-    def _refine_monodromy(transitions, p, n_coarse, m, rtol, max_steps, tried) -> dict:
+    def _refine_monodromy(transitions, p, n_coarse, m, rtol, max_steps, tried,
+                          switch_above=None) -> dict:
         """Segment transition matrices at two step counts, refined until rtol is met.
 
         Richardson (global error ~ C h^p): with step counts N1 < N2 = r N1 on the same
@@ -806,7 +829,8 @@ class PeriodicSystem(ResultIO):
         ||Phi|| per segment is <= rtol over the per-segment multiplier ratio (so that
         the smallest multiplier is still resolved). Otherwise the next count is
         predicted from the estimate (+10 %, at least x1.25) and compared with the
-        last one.
+        last one. If that next count exceeds ``switch_above``, the run stops with
+        ``switch`` set (the caller changes the scheme).
         """
         max_steps = m * (int(max_steps) // m)
         n_prev = max(m, min(m * math.ceil(n_coarse / m), m * (max_steps // (2 * m))))
@@ -816,6 +840,7 @@ class PeriodicSystem(ResultIO):
         eps = np.finfo(float).eps
         run = {"converged": False, "error_estimate": math.inf,
                "matrix_error_estimate": math.inf, "m": m}
+        run["stopped_by"] = "max_steps"
         while n_steps <= max_steps:
             segs = transitions(n_steps, m, rtol)
             tried.append(n_steps)
@@ -834,15 +859,18 @@ class PeriodicSystem(ResultIO):
                            min(spread / m, 700.0))),
                        matrix_error_estimate=est_mat)
             if est_mu <= rtol or est_mat <= tol_mat:
-                run["converged"] = True
+                run["converged"], run["stopped_by"] = True, "converged"
                 break
             if rel_diff < 1e4 * eps:
+                run["stopped_by"] = "round-off"
                 break  # the two counts agree to round-off: no refinement can help
             # Step factor that would bring the nearer of the two criteria to its target.
             need = min(est_mu / rtol, est_mat / tol_mat) ** (1.0 / p)
             grow = min(max(1.1 * need, 1.25), 8.0)
             n_prev, prev = n_steps, segs
             n_steps = m * math.ceil(grow * n_steps / m)
+            if switch_above is not None and n_steps > switch_above:
+                return {"switch": True}
         if "n_steps" not in run:  # max_steps too small for a pair: one estimate-free pass
             segs, n_steps = prev, n_prev
             run.update(n_steps=n_prev, n_coarse=n_prev)
