@@ -301,17 +301,10 @@ def _evaluate_callable(plan: _InputPlan, model: SymbolicModel, times: np.ndarray
 
 
 # -- symbolic pieces -------------------------------------------------------------------
-def _inline(fun: ca.Function, args: list) -> list:
-    """Call ``fun`` on MX ``args``: an MX Function is inlined (so that common
-    subexpression elimination can share its nodes with other calls), an SX Function
-    stays one call node (inlining it on MX would make one MX node per SX operation)."""
-    if fun.is_a("MXFunction"):
-        return fun.call(args, True, False)
-    return fun.call(args)
-
-
-def _closed_loop_expressions(model: SymbolicModel, plan: _InputPlan):
-    """MX symbols (X, t, u_base) and expressions (Xdot, y, u) of the augmented state."""
+def _closed_loop_graph(model: SymbolicModel, plan: _InputPlan, evaluate, output_names):
+    """MX graph of the augmented state ``X = (x, xc)``: symbols [X, t, u_base] and
+    expressions Xdot, y, u, where ``evaluate(x, u, t) -> (xdot, y)`` evaluates the model
+    and ``y`` holds the outputs ``output_names`` (at least those the feedback law measures)."""
     nx = model.n_states
     nc = len(plan.function.state_names) if plan.kind == "feedback" else 0
     X = ca.MX.sym("X", nx + nc)
@@ -320,27 +313,37 @@ def _closed_loop_expressions(model: SymbolicModel, plan: _InputPlan):
     x, xc = X[:nx], X[nx:]
     u = ub
     if plan.kind == "casadi":
-        u = u + _inline(plan.function, [t])[0]
+        u = u + plan.function(t)
     if plan.kind == "feedback":
         law = plan.function
         select = np.zeros((model.n_inputs, len(law.input_names)))
         for j, name in enumerate(law.input_names):
             select[model.input_names.index(name), j] = 1.0
-        u = u + ca.mtimes(ca.DM(select), _inline(law.hc, [xc, t])[0])
-    rates = _inline(model.f, [x, u, t])
-    y = _inline(model.g, [x, u, t])[0]
+        u = u + ca.mtimes(ca.DM(select), law.hc(xc, t))
+    xdot, y = evaluate(x, u, t)
+    rates = [xdot]
     if plan.kind == "feedback":
-        measured = ca.vertcat(*[y[model.output_names.index(n)] for n in law.output_names])
-        rates += _inline(law.fc, [xc, measured, t])
-    return [X, t, ub], [ca.vertcat(*rates), y, u], nx + nc
+        measured = ca.vertcat(*[y[output_names.index(n)] for n in law.output_names])
+        rates.append(law.fc(xc, measured, t))
+    return [X, t, ub], ca.vertcat(*rates), y, u, nx + nc
 
 
 def _closed_loop(model: SymbolicModel, plan: _InputPlan):
     """MX Functions (X, t, u_base) -> Xdot and (X, t, u_base) -> (y, u) of the augmented
-    state (differentiable: CVODES uses them)."""
-    inputs, (rate, y, u), n_aug = _closed_loop_expressions(model, plan)
+    state, differentiable (CVODES uses them)."""
+    inputs, rate, y, u, n_aug = _closed_loop_graph(
+        model, plan, lambda x, u, t: (model.f(x, u, t), model.g(x, u, t)), model.output_names)
     return (ca.Function("rate", inputs, [rate]), ca.Function("record", inputs, [y, u]),
             n_aug)
+
+
+def _inline(fun: ca.Function, args: list) -> list:
+    """Call ``fun`` on MX ``args``: an MX Function is inlined (so that common
+    subexpression elimination can share its nodes with other calls), an SX Function
+    stays one call node (inlining it on MX would make one MX node per SX operation)."""
+    if fun.is_a("MXFunction"):
+        return fun.call(args, True, False)
+    return fun.call(args)
 
 
 def _isolate_linear_solves(outputs: list, inputs: list) -> list:
@@ -386,35 +389,74 @@ def _fast_function(name: str, inputs: list, outputs: list) -> ca.Function:
     return flat
 
 
-def _stage_functions(model: SymbolicModel, plan: _InputPlan):
-    """Fast (X, t, u_base) -> (Xdot, y, u) for the first Runge-Kutta stage (whose point
-    is also the recorded one) and (X, t, u_base) -> Xdot for the other three."""
-    inputs, outputs, n_aug = _closed_loop_expressions(model, plan)
-    return (_fast_function("rate_record", inputs, outputs),
-            _fast_function("rate", inputs, outputs[:1]), n_aug)
+def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Function:
+    """Fast (uncompiled) (x, u, t) -> xdot, or -> (xdot, y) with the outputs
+    ``output_names`` of the model (see :func:`_fast_function`)."""
+    x, u, t = ca.MX.sym("x", model.n_states), ca.MX.sym("u", model.n_inputs), ca.MX.sym("t")
+    outputs = _inline(model.f, [x, u, t])
+    label = re.sub(r"\W", "_", model.name)
+    if output_names:
+        y = _inline(model.g, [x, u, t])[0]
+        outputs.append(ca.vertcat(*[y[model.output_names.index(n)] for n in output_names]))
+        label += "_rates_outputs" if output_names == model.output_names else "_rates_measured"
+    else:
+        label += "_rates"
+    return _fast_function(label, [x, u, t], outputs)
+
+
+_rates_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _model_rates(model: SymbolicModel, output_names: tuple) -> ca.Function:
+    """:func:`_fast_model_function` compiled, once per model and output selection
+    whatever the inputs or feedback law of a run (they are assembled around it in
+    :func:`_rk4_chunk`), so a new law or gain does not need the C compiler."""
+    per_model = _rates_cache.setdefault(model, {})
+    if output_names not in per_model:
+        per_model[output_names] = compiled(_fast_model_function(model, output_names))
+    return per_model[output_names]
 
 
 def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
-    """Compiled (X0, D) -> (X, Y, U) for ``n_steps`` RK4 steps, and the uncompiled
-    (X, t, u_base) -> (Xdot, y, u). Column k of D is
-    [t_k, h_k, u_base(t_k), u_base(t_k + h_k/2), u_base(t_k + h_k)]; column k of X is
-    the state at t_k + h_k, columns k of Y and U the outputs and inputs at t_k (they
-    share the evaluation of the first stage k1 = f(x_k): outputs at no extra cost)."""
-    rate_record, rate, n_aug = _stage_functions(model, plan)
+    """(chunk, record_stage): chunk (X0, D) -> (X, Y, U) runs ``n_steps`` RK4 steps;
+    record_stage is (X, t, u_base) -> (Xdot, y, u).
+
+    Column k of D is [t_k, h_k, u_base(t_k), u_base(t_k + h_k/2), u_base(t_k + h_k)];
+    column k of X is the state at t_k + h_k, columns k of Y and U the outputs and inputs
+    at t_k: the first stage k1 = f(x_k) evaluates f and g together (outputs at almost no
+    extra cost), the other three only f and the outputs a feedback law measures.
+
+    The chunk is a CasADi ``mapaccum`` evaluated by CasADi's virtual machine around the
+    compiled model functions: measured on the default helicopter it runs as fast as
+    the same chunk compiled to C (69 us per step either way), and the C compiler then
+    runs once per model instead of once per input kind, feedback law and gain.
+    """
+    law = plan.function if plan.kind == "feedback" else None
+    measured = tuple(law.output_names) if law else ()
+    with_outputs = _model_rates(model, tuple(model.output_names))
+    rates_only = _model_rates(model, measured)
+    inputs, rate, y, u, n_aug = _closed_loop_graph(
+        model, plan, lambda x, u, t: tuple(with_outputs(x, u, t)), model.output_names)
+    record_stage = ca.Function("record_stage", inputs, [rate, y, u])
+    inputs, rate, *_ = _closed_loop_graph(
+        model, plan,
+        lambda x, u, t: tuple(rates_only(x, u, t)) if measured else (rates_only(x, u, t), None),
+        measured)
+    rate_stage = ca.Function("rate_stage", inputs, [rate])
     nu = model.n_inputs
     X = ca.MX.sym("X", n_aug)
     d = ca.MX.sym("d", 2 + 3 * nu)
     t, h = d[0], d[1]
     u0, u_half, u1 = d[2:2 + nu], d[2 + nu:2 + 2 * nu], d[2 + 2 * nu:]
-    k1, y, u = rate_record(X, t, u0)
-    k2 = rate(X + h / 2 * k1, t + h / 2, u_half)
-    k3 = rate(X + h / 2 * k2, t + h / 2, u_half)
-    k4 = rate(X + h * k3, t + h, u1)
+    # inlined: each level of MX Function calls costs the virtual machine ~2 us a call
+    k1, y, u = record_stage.call([X, t, u0], True, False)
+    k2, = rate_stage.call([X + h / 2 * k1, t + h / 2, u_half], True, False)
+    k3, = rate_stage.call([X + h / 2 * k2, t + h / 2, u_half], True, False)
+    k4, = rate_stage.call([X + h * k3, t + h, u1], True, False)
     X_next = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     step = ca.Function("rk4_step", [X, d], [X_next, y, u])
     label = re.sub(r"\W", "_", model.name)
-    chunk = step.mapaccum(f"sim_{label}_{plan.kind}_rk4x{n_steps}", n_steps)
-    return compiled(chunk), rate_record
+    return step.mapaccum(f"sim_{label}_{plan.kind}_rk4x{n_steps}", n_steps), record_stage
 
 
 _chunk_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

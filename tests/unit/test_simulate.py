@@ -219,8 +219,8 @@ def test_chunk_function_is_compiled_and_cached():
     # a new model object with the same expressions reuses the compiled library on disk
     second = simulate(oscillator(name="osc_cache_probe"), [1, 0], 1.0, [0.0], dt=0.01)
     after = cache_info()
-    if before.fallbacks == 0:
-        assert after.hits == before.hits + 1 and after.misses == before.misses
+    if before.fallbacks == 0:  # the model's compiled functions come from the disk cache
+        assert after.hits > before.hits and after.misses == before.misses
     np.testing.assert_array_equal(first.states, second.states)
 
 

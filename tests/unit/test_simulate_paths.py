@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from symrotor.compile import cache_info
 from symrotor.model import SymbolicModel
 from symrotor.simulate import FeedbackLaw, SimulationError, simulate
 
@@ -67,20 +68,40 @@ def relative_error(a, b):
     return np.max(np.abs(a - b)) / np.max(np.abs(b))
 
 
-def test_stage_functions_are_flattened_to_sx():
+def test_model_functions_are_flattened_to_sx():
     model = coupled_pendulum()
-    plan = sim._plan_inputs(model, [0.5])
-    rate_record, rate, n_aug = sim._stage_functions(model, plan)
-    assert rate_record.is_a("SXFunction") and rate.is_a("SXFunction") and n_aug == 4
+    with_outputs = sim._fast_model_function(model, model.output_names)
+    rates_only = sim._fast_model_function(model, ())
+    measured = sim._fast_model_function(model, ("lift",))
+    assert all(f.is_a("SXFunction") for f in (with_outputs, rates_only, measured))
     # the original graph holds a linear solve, which SX has no node for
     with pytest.raises(RuntimeError, match="eval_sx"):
         model.f.expand()
     x, t, u = np.array([0.3, -0.2, 1.0, 0.5]), 0.17, np.array([0.5])
-    xdot, y, u_seen = (np.asarray(v).ravel() for v in rate_record(x, t, u))
+    xdot, y = (np.asarray(v).ravel() for v in with_outputs(x, u, t))
     np.testing.assert_allclose(xdot, model.rhs(x, u, t), rtol=ROUND_OFF)
-    np.testing.assert_allclose(np.asarray(rate(x, t, u)).ravel(), xdot, rtol=ROUND_OFF)
+    np.testing.assert_allclose(np.asarray(rates_only(x, u, t)).ravel(), xdot, rtol=ROUND_OFF)
     np.testing.assert_allclose(y, model.output(x, u, t), rtol=ROUND_OFF)
-    np.testing.assert_array_equal(u_seen, u)
+    lift = np.asarray(measured(x, u, t)[1]).ravel()
+    np.testing.assert_allclose(lift, y[model.output_index("lift")], rtol=ROUND_OFF)
+
+
+def test_a_new_feedback_gain_needs_no_compiler():
+    """The compiled model functions serve every law and gain (the chunk around them is
+    not compiled), so a second gain is a cache hit in this process, not a miss."""
+    model = coupled_pendulum()
+    xc, y, t = ca.SX.sym("xc"), ca.SX.sym("y"), ca.SX.sym("t")
+    hc = ca.Function("hc", [xc, t], [xc])
+    runs = []
+    for gain in (-1.0, -2.0):
+        law = FeedbackLaw(ca.Function("fc", [xc, y, t], [gain * y]), hc, ("xc",), ("lift",),
+                          ("torque",))
+        before = cache_info()
+        runs.append(simulate(model, [0.4, -0.3, 0.0, 1.0], 0.2, law))
+        after = cache_info()
+    if before.fallbacks == 0:
+        assert after.misses == before.misses
+    assert not np.array_equal(runs[0].controller_states, runs[1].controller_states)
 
 
 def test_states_and_outputs_match_a_numpy_rk4_loop():
