@@ -46,8 +46,13 @@ except ImportError:  # pragma: no cover
 
 log = logging.getLogger(__name__)
 
-#: Optimization and linking flags. -O1: same speed as -O2 on the model's Jacobians
-#: at a third of the build time (reference/casadi-notes.md).
+#: Optimization and linking flags (part of the cache key). -O1: same speed as -O2 on
+#: the model's Jacobians at a third of the build time (reference/casadi-notes.md).
+#: Measured again for the helicopter's rates (both the MX-structured rhs and the flat
+#: SX rates of symrotor.simulate): -O2, -O3 and -fno-math-errno were all within the
+#: run-to-run noise (+-5%) of -O1, so one set of flags serves every size. -march=native
+#: is left out: a cached library must run on any x86-64 machine sharing the cache, and
+#: with FMA contraction the compiled code would no longer match the VM to the last bit.
 COMPILER_FLAGS = ("-O1", "-fPIC", "-shared")
 #: A compile that takes longer than this prints a one-line note on stderr [s].
 PROGRESS_NOTE_SECONDS = 2.0

@@ -67,6 +67,17 @@ def test_miss_then_hit_in_the_same_process(cache):
     assert len(list(cache.glob("*.so"))) == 1
 
 
+def test_compiler_flags_are_part_of_the_cache_key(cache, monkeypatch):
+    compiled(_make_function("cache_flags"))
+    monkeypatch.setattr(cmp, "COMPILER_FLAGS", ("-O2", "-fPIC", "-shared"))
+    other = compiled(_make_function("cache_flags"))  # same source, other flags: new entry
+    assert (cache_info().misses, cache_info().hits) == (2, 0)
+    assert len(list(cache.glob("cache_flags-*.so"))) == 2
+    np.testing.assert_allclose(np.asarray(other(np.ones(4), 0.5)[0]),
+                               np.asarray(_make_function("cache_flags")(np.ones(4), 0.5)[0]),
+                               rtol=1e-14)
+
+
 def test_compiled_equals_virtual_machine(cache):
     f = _make_function("cache_equal", n=6, terms=5)
     fc = compiled(f)
