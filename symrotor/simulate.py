@@ -1,21 +1,31 @@
 """Nonlinear time marching of a :class:`~symrotor.model.SymbolicModel`.
 
 ``simulate(model, x0, t_final, inputs)`` integrates ``x' = f(x, u, t)`` with the
-classical fixed-step fourth-order Runge-Kutta scheme. The step is a CasADi Function
-built from ``model.f``; ``mapaccum`` strings a chunk of steps (one rotor revolution,
-or 256 steps without a rotor) into one Function that is compiled to C
-(:func:`symrotor.compile.compiled`) and called from Python once per chunk, so the
-inner loop never returns to Python. ``method="cvodes"`` uses CasADi's CVODES
-integrator instead (variable step, for comparison).
+classical fixed-step fourth-order Runge-Kutta scheme on the grid ``t_k = t0 + k h``
+(the last step shortened to land on ``t_final``). How it is made fast:
+
+- the model's rates are compiled to C once per model (:func:`symrotor.compile.compiled`,
+  cached on disk) as flat SX graphs: ``f`` and ``g`` inlined, common subexpressions
+  merged, linear solves kept as calls to the model's own solver (:func:`_fast_function`);
+- the first stage ``k1 = f(x_k)`` evaluates ``f`` and ``g`` together, and its outputs are
+  the recorded ones at ``t_k``: outputs at almost no extra cost (the point where the run
+  stops gets one more evaluation);
+- ``mapaccum`` strings a chunk of steps (one rotor revolution, or 256 steps without a
+  rotor) into one CasADi Function around the compiled rates, called from Python once
+  per chunk on preallocated buffers, so the inner loop never returns to Python.
+
+``method="cvodes"`` uses CasADi's CVODES integrator instead (variable step, for
+comparison; outputs at the same points).
 
 Inputs may be
 - a constant: a vector in ``model.input_names`` order, or a dict ``{name: value}``
   (inputs not named are zero);
-- a ``casadi.Function`` of time ``t -> u`` (embedded in the compiled step: fast);
+- a ``casadi.Function`` of time ``t -> u`` (evaluated inside the chunk: fast);
 - a Python callable ``u(t) -> vector`` (evaluated in Python at every Runge-Kutta
   stage time, a chunk at a time: simple but slow for large runs);
 - a :class:`FeedbackLaw` with its own states, integrated jointly with the model
-  inside the compiled step (closed loop).
+  inside the chunk (closed loop; the stages after the first evaluate only the
+  outputs the law measures).
 """
 
 from __future__ import annotations
