@@ -622,9 +622,11 @@ class PeriodicSystem(ResultIO):
             controlled instead (then the multiplier error may be ~ sqrt(rtol)).
         order : int, optional
             Monodromy: None (default) for the sixth-order Magnus scheme with
-            exponentials by Taylor series (fast; exact for constant A); an even
-            integer 2..12 for the A-stable Gauss-Legendre scheme of that order (for
-            stiff systems, h * |lambda| >> 1 over steps resolving the time variation).
+            exponentials by Taylor series (fast when the periodic part of A is
+            moderate, as in fixed-frame rotor models; exact for constant A), which
+            hands over to Gauss-Legendre order 8 when its first step-count pair
+            predicts too many steps (strongly time-varying A); an even integer 2..12
+            for the A-stable Gauss-Legendre scheme of that order throughout.
         segments : int, optional
             Monodromy: number of equal segments whose transition matrices are kept
             (the block-cyclic lifted eigenproblem is used for more than one). Default:
@@ -745,9 +747,10 @@ class PeriodicSystem(ResultIO):
         # when A(t) varies strongly over a period (e.g. rotating-frame rotor models)
         # Magnus needs many more steps than its h * nu suggests, while Gauss-Legendre
         # still needs ~3 nu T steps at rtol 1e-9 (order 8). A Gauss-Legendre-8 step
-        # costs ~3 Magnus steps (LU of the 4n stage system), so switch when the
-        # predicted Magnus count exceeds 9 nu T (1e-9 / rtol)^(1/8).
-        switch_above = (math.ceil(9.0 * nu * T * (1e-9 / rtol) ** 0.125)
+        # costs ~6 Magnus steps (LU of the 4n stage system; measured 5.5x at 40 and
+        # 7x at 80 states), so switch when the predicted Magnus count exceeds
+        # 18 nu T (1e-9 / rtol)^(1/8).
+        switch_above = (math.ceil(18.0 * nu * T * (1e-9 / rtol) ** 0.125)
                         if order is None else None)
         # Largest ratio |mu_max / mu_min| per segment. The integration error of a
         # segment matrix is relative to its norm, so it reaches the smallest root

@@ -3,7 +3,10 @@
 Reference. For constant B and a rotation R(t) = exp(J k w t) (2x2 blocks, k turns per
 period, R(0) = R(T) = I), z = R(t)^-1 x turns x' = B x into z' = A(t) z with
 A(t) = R^T (B R - R'), a genuinely periodic A(t) (harmonics 0 and 2k) whose monodromy
-is R(T)^-1 exp(B T) R(0) = exp(B T): the multipliers are exactly exp(lambda_i(B) T).
+is R(T)^-1 exp(B T) R(0) = exp(B T): the multipliers are exactly exp(lambda_i(B) T)
+(lambda_i(B) of a 6x6 well-conditioned matrix by LAPACK, to ~1e-15). The part of B
+that commutes with the rotations stays constant; the rest (scaled by ``periodic``)
+makes the periodic part of A(t).
 
 Tolerance. The step control accepts when its first-order estimate of the relative
 error of the multipliers of the finer of two step counts is <= rtol, and returns the
@@ -22,19 +25,29 @@ import pytest
 from symrotor.periodic import FloquetAccuracyWarning, PeriodicSystem
 
 RTOLS = [1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11]
-EIGENVALUES = np.array([-0.3 + 8j, -0.3 - 8j, -1.0 + 15j, -1.0 - 15j, 0.2, -2.5])  # [1/s]
 
 
-def _rotating_frame_system(turns=2, period=1.0):
+def _rotating_frame_system(turns=2, period=1.0, periodic=1.0):
+    """(system, exact multipliers); ``periodic`` scales the part of B that rotates."""
     rng = np.random.default_rng(12)
-    n = EIGENVALUES.size
+    # Rotation-invariant part (2x2 blocks [[a, b], [-b, a]] commute with the block
+    # rotations, so they stay constant in the rotating frame) plus a generic part,
+    # which becomes the periodic part of A(t).
+    pairs = [(-0.3, 8.0), (-1.0, 15.0), (0.2, 3.0)]  # [1/s], [rad/s]
+    n = 2 * len(pairs)
+    B = np.zeros((n, n))
+    for b, (re, im) in enumerate(pairs):
+        B[2 * b:2 * b + 2, 2 * b:2 * b + 2] = [[re, im], [-im, re]]
+    B += periodic * 2.0 * rng.standard_normal((n, n))
+    exact = np.exp(np.linalg.eigvals(B) * period)  # LAPACK, to ~1e-15 here
+
+    return _rotating_frame(B, turns, period), exact
+
+
+def _rotating_frame(B, turns, period):
+    """z' = A(t) z for z = R(t)^-1 x, x' = B x, R(t) block rotations by turns * w t."""
+    n = B.shape[0]
     w = 2 * np.pi / period
-    D = np.zeros((n, n))
-    for b, lam in enumerate(EIGENVALUES[[0, 2]]):
-        D[2 * b:2 * b + 2, 2 * b:2 * b + 2] = [[lam.real, lam.imag], [-lam.imag, lam.real]]
-    D[4, 4], D[5, 5] = EIGENVALUES[4].real, EIGENVALUES[5].real
-    V = rng.standard_normal((n, n)) + 2 * np.eye(n)
-    B = V @ D @ np.linalg.inv(V)
 
     def A(t):
         c, s = np.cos(turns * w * t), np.sin(turns * w * t)
@@ -45,7 +58,7 @@ def _rotating_frame_system(turns=2, period=1.0):
         return R.T @ (B @ R - dR)
 
     # 32 samples resolve the harmonics 0..2k = 4 exactly (FFT, trimmed at round-off).
-    return PeriodicSystem.from_function(A, period, 32), np.exp(EIGENVALUES * period)
+    return PeriodicSystem.from_function(A, period, 32)
 
 
 def _max_rel_error(mu, ref):
@@ -53,24 +66,52 @@ def _max_rel_error(mu, ref):
     return max(np.min(np.abs(ref - m)) / abs(m) for m in mu)
 
 
-@pytest.mark.parametrize("order", [None, 8])
-def test_achieved_error_follows_rtol(order):
-    sys_, exact = _rotating_frame_system()
+@pytest.mark.parametrize("order,periodic", [(None, 0.05), (None, 1.0), (8, 1.0), (10, 0.05)])
+def test_achieved_error_follows_rtol(order, periodic):
+    sys_, exact = _rotating_frame_system(periodic=periodic)
     assert sys_.n_harmonics == 4
-    steps = []
+    steps, schemes = [], set()
     for rtol in RTOLS:
         with warnings.catch_warnings():
             warnings.simplefilter("error", FloquetAccuracyWarning)
             res = sys_.floquet(rtol=rtol, order=order)
         assert res.info["converged"] and res.info["error_estimate"] <= rtol
         assert _max_rel_error(res.multipliers, exact) <= 2 * rtol, rtol
-        steps.append(res.n_steps)
         assert res.info["steps_tried"][-1] == res.n_steps
+        steps.append(res.n_steps)
+        schemes.add(res.info["scheme"])
+    # One scheme throughout (this periodic part is moderate: the default stays Magnus).
+    assert schemes == {"magnus" if order is None else "gauss-legendre"}
     # The work grows as rtol tightens: error ~ h^p, so 1e5 in rtol needs (1e5)^(1/p)
-    # times the steps (p = 6 or 8: x6.8 or x4.2); the counts only ever grow.
+    # times the steps (p = 6, 8, 10: x6.8, x4.2, x3.2), up to the rounding of the
+    # counts and the margins of the step control (factor 2); counts never shrink.
     assert steps == sorted(steps)
-    p = sys_.floquet(order=order).info["order"]
+    p = res.info["order"]
     assert steps[-1] / steps[0] > 0.5 * 1e5 ** (1 / p)
+
+
+def test_strongly_time_varying_system_hands_over_to_gauss_legendre():
+    # B with generic (non-rotation-invariant) eigenvectors and two turns per period:
+    # the Magnus error (nested commutators of A at different times) would need ~10x
+    # the Gauss-Legendre steps; the first Magnus pair predicts that and hands over.
+    rng = np.random.default_rng(12)
+    n, T, turns = 6, 1.0, 2
+    D = np.zeros((n, n))
+    for b, (re, im) in enumerate([(-0.3, 8.0), (-1.0, 15.0)]):
+        D[2 * b:2 * b + 2, 2 * b:2 * b + 2] = [[re, im], [-im, re]]
+    D[4, 4], D[5, 5] = 0.2, -2.5
+    V = rng.standard_normal((n, n)) + 2 * np.eye(n)
+    B = V @ D @ np.linalg.inv(V)
+    exact = np.exp(np.linalg.eigvals(D) * T)  # eigenvalues of D: closed form
+
+    sys_ = _rotating_frame(B, turns, T)
+    res = sys_.floquet(rtol=1e-9)
+    assert res.info["scheme"] == "gauss-legendre" and res.info["switched_from_magnus"]
+    assert res.info["converged"]
+    assert _max_rel_error(res.multipliers, exact) <= 2e-9
+    gauss = sys_.floquet(rtol=1e-9, order=8)
+    assert not gauss.info["switched_from_magnus"]
+    assert res.n_steps == gauss.n_steps  # the same Gauss-Legendre run after the handover
 
 
 def test_step_limit_warns_and_reports():
