@@ -8,7 +8,8 @@ Accuracy (largest relative error of the multipliers) of both is measured against
 independent reference: DOP853 at rtol 1e-13, atol 1e-15 (a different algorithm from
 ours), cross-checked against our Gauss-Legendre order-12 scheme at rtol 1e-12 (the
 two references must agree to 1e-11, or the benchmark says so). Ours at rtol 1e-6 and
-1e-11 and Hill's method (harmonics 12) are reported beside. Timings are the best of
+1e-11, ours at the loosest rtol that matches DOP853's accuracy, and Hill's method
+(harmonics 12) are reported beside. Timings are the best of
 several repeats (the machine is shared). Ends with one JSON line.
 """
 
@@ -103,6 +104,15 @@ def main():
     print(f"scipy DOP853 (rtol 1e-10, atol 1e-12): {t_scipy:.4f} s, {nfev} rhs evaluations, "
           f"max rel. multiplier error {err_scipy:.2e}")
     print(f"Hill (H = 12): {t_hill:.3f} s, max rel. multiplier error {err_hill:.2e}")
+    # Matched accuracy: the loosest rtol at which ours is at least as accurate as DOP853.
+    matched_rtol, t_matched = None, None
+    for rtol in (1e-6, 1e-7, 1e-8, 1e-9):
+        t_r, res = best_time(lambda rtol=rtol: sys_.floquet(rtol=rtol), repeat=5)
+        if mult_error(res.multipliers, ref) <= err_scipy:
+            matched_rtol, t_matched = rtol, t_r
+            print(f"matched accuracy: ours at rtol {rtol:g} ({t_r:.4f} s, error "
+                  f"{mult_error(res.multipliers, ref):.1e}): {t_scipy / t_r:.1f}x DOP853")
+            break
     accurate = "at least as accurate as" if err_ours <= err_scipy else "LESS accurate than"
     print(f"speed-up ours vs scipy: {t_scipy / t_ours:.1f}x (ours {accurate} DOP853 "
           f"here: {err_ours:.1e} vs {err_scipy:.1e}; target >= 3x)")
@@ -116,6 +126,9 @@ def main():
                       "ours_rtol_1e-11_s": round(t_tight, 4),
                       "ours_rtol_1e-11_rel_err": mult_error(tight.multipliers, ref),
                       "speedup_vs_scipy_at_rtol_1e-11": round(t_scipy / t_tight, 2),
+                      "ours_matched_rtol": matched_rtol,
+                      "speedup_at_matched_accuracy": (round(t_scipy / t_matched, 2)
+                                                      if t_matched else None),
                       "reference_agreement": ref_agreement}))
 
 
