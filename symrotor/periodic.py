@@ -828,22 +828,22 @@ class PeriodicSystem(ResultIO):
         eigenvalues are taken with their first-order changes under E, i.e. the
         estimated relative errors of the N2 multipliers (an overestimate for the
         extrapolated ones). Accepted when these are <= rtol; or, for multipliers too
-        ill-conditioned for a first-order estimate (near-defective), when ||E|| /
-        ||Phi|| per segment is <= rtol over the per-segment multiplier ratio (so that
-        the smallest multiplier is still resolved). Otherwise the next count is
-        predicted from the estimate (+10 %, at least x1.25) and compared with the
-        last one. If that next count exceeds ``switch_above``, the run stops with
-        ``switch`` set (the caller changes the scheme).
+        ill-conditioned for a first-order estimate (near-defective), when
+        ||E||_F / ||Phi||_F per segment is <= rtol over the per-segment multiplier
+        ratio (so that the smallest multiplier is still resolved; not below 1e-13).
+        Otherwise the next count is predicted from the estimate (+10 %, at least
+        x1.25) and compared with the last one. If that next count exceeds
+        ``switch_above``, the run stops with ``switch`` set (the caller changes the
+        scheme).
         """
         max_steps = m * (int(max_steps) // m)
         n_prev = max(m, min(m * math.ceil(n_coarse / m), m * (max_steps // (2 * m))))
         prev = transitions(n_prev, m, rtol)
         tried.append(n_prev)
-        n_steps = max(2 * n_prev, m * math.ceil(2 * n_prev / m))
+        n_steps = 2 * n_prev
         eps = np.finfo(float).eps
         run = {"converged": False, "error_estimate": math.inf,
-               "matrix_error_estimate": math.inf, "m": m}
-        run["stopped_by"] = "max_steps"
+               "matrix_error_estimate": math.inf, "m": m, "stopped_by": "max_steps"}
         while n_steps <= max_steps:
             segs = transitions(n_steps, m, rtol)
             tried.append(n_steps)
@@ -875,7 +875,7 @@ class PeriodicSystem(ResultIO):
             if switch_above is not None and n_steps > switch_above:
                 return {"switch": True}
         if "n_steps" not in run:  # max_steps too small for a pair: one estimate-free pass
-            segs, n_steps = prev, n_prev
+            segs = prev
             run.update(n_steps=n_prev, n_coarse=n_prev)
         if not run["converged"]:
             # Far from the asymptotic regime the extrapolation can be worse than the
