@@ -6,7 +6,8 @@ classical fixed-step fourth-order Runge-Kutta scheme on the grid ``t_k = t0 + k 
 
 - the model's rates are compiled to C once per model (:func:`symrotor.compile.compiled`,
   cached on disk) as flat SX graphs: ``f`` and ``g`` inlined, common subexpressions
-  merged, linear solves kept as calls to the model's own solver (:func:`_fast_function`);
+  merged, linear solves kept as calls to the model's own solver
+  (:func:`symrotor.compile.flat_function`);
 - the first stage ``k1 = f(x_k)`` evaluates ``f`` and ``g`` together, and its outputs are
   the recorded ones at ``t_k``: outputs at almost no extra cost (the point where the run
   stops gets one more evaluation);
@@ -42,17 +43,13 @@ import casadi as ca
 import numpy as np
 
 from ._results import ResultIO
-from .compile import compiled
+from .compile import compiled, flat_function
 from .model import SymbolicModel
 
 __all__ = ["FeedbackLaw", "SimulationError", "SimulationResult", "simulate"]
 
 #: Steps per chunk (one compiled call) for models without a rotor.
 CHUNK_STEPS_NO_ROTOR = 256
-#: Flat SX graphs up to this size get a second common-subexpression pass (it takes
-#: about 1 s per 60k instructions; larger graphs come from MX models whose sharing
-#: the MX pass before expansion already found).
-SX_CSE_MAX_INSTRUCTIONS = 20_000
 #: Minimum interval between two progress lines [s].
 PROGRESS_INTERVAL = 2.0
 
@@ -356,52 +353,9 @@ def _inline(fun: ca.Function, args: list) -> list:
     return fun.call(args)
 
 
-def _isolate_linear_solves(outputs: list, inputs: list) -> list:
-    """``outputs`` with every top-level linear solve ``A \\ b`` moved into its own MX
-    Function called as one node (``never_inline``): SX has no linear-solver node, so
-    this is what lets the rest of the graph be expanded to SX, while the solve keeps
-    the model's own solver (same plugin, same numbers)."""
-    graph = ca.Function("graph", inputs, outputs)
-    solves = [graph.instruction_MX(k) for k in range(graph.n_instructions())
-              if graph.instruction_id(k) == ca.OP_SOLVE]
-    calls = []
-    for i, node in enumerate(solves):
-        b, A = node.dep(0), node.dep(1)
-        b_sym = ca.MX.sym("b", b.sparsity())
-        A_sym = ca.MX.sym("A", A.sparsity())
-        body = ca.graph_substitute(node, [b, A], [b_sym, A_sym])
-        solve = ca.Function(f"linear_solve{i}", [A_sym, b_sym], [body], {"never_inline": True})
-        calls.append(solve(A, b))
-    return ca.graph_substitute(outputs, solves, calls) if solves else outputs
-
-
-def _fast_function(name: str, inputs: list, outputs: list) -> ca.Function:
-    """A Function of MX ``inputs`` -> ``outputs`` arranged for fast evaluation.
-
-    Common subexpressions are merged in MX first (so outputs that repeat work already
-    done for others, e.g. the model outputs g next to the rates f, cost little), then
-    the graph is expanded to one flat SX graph with the linear solves kept as calls:
-    no MX call boundaries, copies or sparsity projections are left at run time (for
-    the default helicopter the rates cost about 20 us instead of 27 us per call). A
-    graph that cannot be expanded (e.g. it holds a Callback or an integrator) stays MX.
-    """
-    outputs = ca.cse(outputs)
-    mx = ca.Function(name, inputs, outputs)
-    try:
-        flat = ca.Function(name, inputs, _isolate_linear_solves(outputs, inputs)).expand()
-    except RuntimeError:
-        return mx
-    if flat.n_instructions() <= SX_CSE_MAX_INSTRUCTIONS:
-        # SX Functions called on MX stay separate call nodes above (f and g of an SX
-        # model repeat each other's work): merge them now that the graph is flat.
-        sx_in = flat.sx_in()
-        flat = ca.Function(name, sx_in, ca.cse(flat.call(sx_in)))
-    return flat
-
-
 def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Function:
     """Fast (uncompiled) (x, u, t) -> xdot, or -> (xdot, y) with the outputs
-    ``output_names`` of the model (see :func:`_fast_function`)."""
+    ``output_names`` of the model (see :func:`symrotor.compile.flat_function`)."""
     x, u, t = ca.MX.sym("x", model.n_states), ca.MX.sym("u", model.n_inputs), ca.MX.sym("t")
     outputs = _inline(model.f, [x, u, t])
     label = re.sub(r"\W", "_", model.name)
@@ -411,7 +365,7 @@ def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Functi
         label += "_rates_outputs" if output_names == model.output_names else "_rates_measured"
     else:
         label += "_rates"
-    return _fast_function(label, [x, u, t], outputs)
+    return flat_function(label, [x, u, t], outputs)
 
 
 _rates_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
