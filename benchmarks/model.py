@@ -2,7 +2,9 @@
 
 Compiled C (symrotor.compile) vs CasADi's virtual machine vs central finite
 differences of the compiled right-hand side (what a user without exact derivatives
-would do). Also prints how far the finite-difference Jacobian is from the exact one.
+would do). Also prints how far the finite-difference Jacobian is from the exact one,
+and the rhs flattened to SX by ``symrotor.compile.flat_function`` (what
+symrotor.simulate evaluates) against the MX-structured compiled rhs.
 
 Uses ``symrotor.default_helicopter()`` when it exists; until then a stand-in of
 similar size (a 40-state nonlinear oscillator chain with rotor-periodic forcing),
@@ -17,7 +19,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from symrotor.compile import cache_info, compiled
+from symrotor.compile import cache_info, compiled, flat_function
 from symrotor.model import SymbolicModel
 
 OMEGA = 44.4  # BO-105 rotor speed [rad/s], for the stand-in
@@ -100,11 +102,15 @@ def main() -> dict:
     start = time.perf_counter()
     rhs_c, jac_c = compiled(rhs_vm), compiled(jac_vm)
     build = time.perf_counter() - start
+    # model.f inlined, so that its linear solve is at the top level of the graph
+    rhs_flat = compiled(flat_function(f"{model.name}_bench_rhs_flat", [xs, us, ts],
+                                      model.f.call([xs, us, ts], True, False)))
     # a map around the compiled library: no second compile (the model's Jacobian is big)
     rhs_c_map, jac_c_map = rhs_c.map(BATCH), jac_c.map(BATCH)
     print(f"compile (or cache load): {build:.2f} s; cache {cache_info()}")
 
     t_rhs_c = per_call_seconds(rhs_c, x, u0, t)
+    t_rhs_flat = per_call_seconds(rhs_flat, x, u0, t)
     t_rhs_vm = per_call_seconds(rhs_vm, x, u0, t)
     t_jac_c = per_call_seconds(jac_c, x, u0, t)
     t_jac_vm = per_call_seconds(jac_vm, x, u0, t)
@@ -121,6 +127,9 @@ def main() -> dict:
     t_fd = per_call_seconds(fd_jacobian, x, u0, t)
     batch = (np.tile(x[:, None], BATCH), np.tile(u0[:, None], BATCH), np.full((1, BATCH), t))
     a_rhs_c = per_call_seconds(rhs_c_map, *batch) / BATCH
+    a_rhs_flat = per_call_seconds(rhs_flat.map(BATCH), *batch) / BATCH
+    rel_flat = float(np.max(np.abs(np.asarray(rhs_flat(x, u0, t)) - np.asarray(rhs_c(x, u0, t))))
+                     / np.max(np.abs(np.asarray(rhs_c(x, u0, t)))))
     a_rhs_vm = per_call_seconds(rhs_vm_map, *batch) / BATCH
     a_jac_c = per_call_seconds(jac_c_map, *batch) / BATCH
     a_jac_vm = per_call_seconds(jac_vm_map, *batch) / BATCH
@@ -142,6 +151,9 @@ def main() -> dict:
     print(f"jacobian: compiled {a_jac_c * 1e6:9.2f} us   VM {a_jac_vm * 1e6:9.2f} us   "
           f"central FD {a_fd * 1e6:9.2f} us")
     print(f"          VM/compiled = {a_jac_vm / a_jac_c:.1f}, FD/exact = {a_fd / a_jac_c:.1f}")
+    print(f"rhs flattened to SX (simulate's path): {t_rhs_flat * 1e6:.1f} us per call, "
+          f"{a_rhs_flat * 1e6:.2f} us amortized, {a_rhs_c / a_rhs_flat:.2f} x the MX-structured "
+          f"compiled rhs; max relative difference {rel_flat:.1e} (round-off)")
     print(f"max |exact - FD| / max |exact| = {rel_fd:.2e} (FD truncation + round-off); "
           f"compiled vs VM: {rel_vm:.2e} (round-off)")
     summary = {"benchmark": "model", "model": label, "n_states": model.n_states,
@@ -155,7 +167,10 @@ def main() -> dict:
                "amortized_jac_vm_us": a_jac_vm * 1e6, "amortized_jac_fd_us": a_fd * 1e6,
                "amortized_jac_vm_over_compiled": a_jac_vm / a_jac_c,
                "amortized_jac_fd_over_exact": a_fd / a_jac_c,
-               "compile_or_load_s": build}
+               "compile_or_load_s": build, "rhs_flat_compiled_us": t_rhs_flat * 1e6,
+               "amortized_rhs_flat_compiled_us": a_rhs_flat * 1e6,
+               "amortized_rhs_flat_speedup": a_rhs_c / a_rhs_flat,
+               "rhs_flat_vs_compiled_max_rel_diff": rel_flat}
     print(json.dumps(summary))
     return summary
 

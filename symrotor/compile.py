@@ -260,6 +260,9 @@ def flat_function(name: str, inputs: list, outputs: list) -> ca.Function:
     inputs : list of casadi.MX
         Purely symbolic inputs.
     outputs : list of casadi.MX
+        Only linear solves at the top level of this graph are isolated; one inside a
+        called MX Function keeps that Function as one opaque call. Inline such
+        Functions first: ``fun.call(args, True, False)``.
 
     Returns
     -------
