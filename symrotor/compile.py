@@ -8,6 +8,7 @@ so a second process finds it and skips the compiler.
 
 Cache directory: ``$SYMROTOR_CACHE_DIR``, else ``~/.cache/symrotor``.
 ``SYMROTOR_JIT=0`` disables compilation (CasADi's virtual machine is used).
+``compiled_all(funs)`` compiles several at once (one compiler process per CPU).
 ``flat_function(name, inputs, outputs)`` prepares an MX graph for fast compiled
 evaluation (common subexpressions merged, expanded to flat SX with linear solves kept
 as calls). The compiler is ``$CC``, else ``cc``, else ``gcc``; it is checked once with a tiny
@@ -34,6 +35,7 @@ import tempfile
 import threading
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -100,6 +102,8 @@ class CacheInfo:
 
 _stats = {"hits": 0, "misses": 0, "rebuilds": 0, "fallbacks": 0, "compile_seconds": 0.0}
 _stats_lock = threading.Lock()
+# Set in the worker threads of compiled_all: progress notes as whole lines (they interleave)
+_print_style = threading.local()
 _compiler_checked: dict[str, list[str] | None] = {}
 _warned = False
 
@@ -205,9 +209,10 @@ def _build(fun: ca.Function, source: str, compiler: list[str], lib: Path, checks
     directory = lib.parent
     size_mb = len(source) / 1e6
     announce = len(source) > LARGE_SOURCE_BYTES
+    whole_lines = getattr(_print_style, "whole_lines", False)
     if announce:
-        print(f"symrotor: compiling {fun.name()} ({size_mb:.1f} MB C) ...", end="",
-              file=sys.stderr, flush=True)
+        print(f"symrotor: compiling {fun.name()} ({size_mb:.1f} MB C) ...",
+              end="\n" if whole_lines else "", file=sys.stderr, flush=True)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(dir=directory, prefix=".build-") as tmp:
         src = Path(tmp, f"{fun.name()}.c")
@@ -217,7 +222,8 @@ def _build(fun: ca.Function, source: str, compiler: list[str], lib: Path, checks
                               capture_output=True, text=True)
         if proc.returncode != 0:
             if announce:
-                print(" failed", file=sys.stderr)
+                print(f"symrotor: compiling {fun.name()} failed" if whole_lines else " failed",
+                      file=sys.stderr)
             raise RuntimeError(f"C compiler {' '.join(compiler)} failed on {fun.name()}:\n"
                                f"{proc.stderr[-4000:]}")
         os.replace(out, lib)  # atomic: readers see no library or a complete one
@@ -226,7 +232,8 @@ def _build(fun: ca.Function, source: str, compiler: list[str], lib: Path, checks
     _count("compile_seconds", elapsed)
     log.info("compiled %s (%.2f MB C) in %.1f s", fun.name(), size_mb, elapsed)
     if announce:
-        print(f" {elapsed:.0f} s", file=sys.stderr)
+        print(f"symrotor: compiled {fun.name()} in {elapsed:.0f} s" if whole_lines
+              else f" {elapsed:.0f} s", file=sys.stderr)
     elif elapsed > PROGRESS_NOTE_SECONDS:
         print(f"symrotor: compiling {fun.name()} ({size_mb:.1f} MB C) ... {elapsed:.0f} s",
               file=sys.stderr)
@@ -370,3 +377,35 @@ def compiled(fun: ca.Function, *, jit: bool = True) -> ca.Function:
     if loaded is None:
         raise RuntimeError(f"compiled library {lib} for {fun.name()} could not be loaded")
     return loaded
+
+
+def compiled_all(funs, *, jit: bool = True) -> list:
+    """:func:`compiled` for several Functions, with their C compiles run at the same time.
+
+    Parameters
+    ----------
+    funs : iterable of casadi.Function
+    jit : bool
+        As for :func:`compiled`.
+
+    Returns
+    -------
+    list of casadi.Function
+        ``compiled(f)`` for each ``f``, in order.
+
+    Notes
+    -----
+    The compiler runs in subprocesses, so threads overlap them (at most one per CPU):
+    on two cores the first run of the helicopter's two rate functions (~7 s each)
+    takes about half the wall time. Cache hits are not slowed down.
+    """
+    funs = list(funs)
+    if len(funs) < 2:
+        return [compiled(f, jit=jit) for f in funs]
+
+    def work(fun):
+        _print_style.whole_lines = True
+        return compiled(fun, jit=jit)
+
+    with ThreadPoolExecutor(max_workers=min(len(funs), os.cpu_count() or 1)) as pool:
+        return list(pool.map(work, funs))

@@ -43,7 +43,7 @@ import casadi as ca
 import numpy as np
 
 from ._results import ResultIO
-from .compile import compiled, flat_function
+from .compile import compiled_all, flat_function
 from .model import SymbolicModel
 
 __all__ = ["FeedbackLaw", "SimulationError", "SimulationResult", "simulate"]
@@ -371,14 +371,15 @@ def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Functi
 _rates_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _model_rates(model: SymbolicModel, output_names: tuple) -> ca.Function:
-    """:func:`_fast_model_function` compiled, once per model and output selection
+def _model_rates(model: SymbolicModel, *selections: tuple) -> list:
+    """:func:`_fast_model_function` compiled for each output selection, once per model
     whatever the inputs or feedback law of a run (they are assembled around it in
     :func:`_rk4_chunk`), so a new law or gain does not need the C compiler."""
     per_model = _rates_cache.setdefault(model, {})
-    if output_names not in per_model:
-        per_model[output_names] = compiled(_fast_model_function(model, output_names))
-    return per_model[output_names]
+    missing = list(dict.fromkeys(s for s in selections if s not in per_model))
+    built = compiled_all(_fast_model_function(model, s) for s in missing)
+    per_model.update(zip(missing, built, strict=True))
+    return [per_model[s] for s in selections]
 
 
 def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
@@ -397,8 +398,7 @@ def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
     """
     law = plan.function if plan.kind == "feedback" else None
     measured = tuple(law.output_names) if law else ()
-    with_outputs = _model_rates(model, tuple(model.output_names))
-    rates_only = _model_rates(model, measured)
+    with_outputs, rates_only = _model_rates(model, tuple(model.output_names), measured)
     inputs, rate, y, u, n_aug = _closed_loop_graph(
         model, plan, lambda x, u, t: tuple(with_outputs(x, u, t)), model.output_names)
     record_stage = ca.Function("record_stage", inputs, [rate, y, u])

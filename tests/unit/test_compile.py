@@ -206,3 +206,17 @@ def test_flat_function_shares_work_between_outputs():
     assert fused.n_instructions() < separate - 2 * 4
     np.testing.assert_allclose(np.asarray(fused(np.array([0.2, 0.5]), 1.5)[1]),
                                np.asarray(g(np.array([0.2, 0.5]), 1.5)), rtol=1e-15)
+
+
+def test_compiled_all_builds_at_once_and_matches_compiled(cache):
+    funs = [_make_function(f"cache_all_{k}", terms=k + 1) for k in range(3)]
+    together = cmp.compiled_all(funs)
+    assert all(f.is_a("External") for f in together)
+    assert (cache_info().misses, cache_info().hits) == (3, 0)
+    one_by_one = [compiled(f) for f in funs]  # now hits of the same entries
+    assert (cache_info().misses, cache_info().hits) == (3, 3)
+    for a, b, f in zip(together, one_by_one, funs, strict=True):
+        for got, again, want in zip(a([0.1, 0.2, 0.3, 0.4], 1.3), b([0.1, 0.2, 0.3, 0.4], 1.3),
+                                    f([0.1, 0.2, 0.3, 0.4], 1.3), strict=True):
+            np.testing.assert_array_equal(np.asarray(got), np.asarray(again))
+            np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-14)
