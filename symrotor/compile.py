@@ -282,8 +282,8 @@ def flat_function(name: str, inputs: list, outputs: list) -> ca.Function:
     Common subexpressions are merged in MX first (so outputs that repeat work already
     done for others, e.g. the model outputs g next to the rates f, cost little), then
     the graph is expanded to one flat SX graph with the linear solves kept as calls:
-    no MX call boundaries, copies or sparsity projections are left at run time (for
-    the default helicopter the rates cost about 20 us instead of 27 us per call). A
+    no MX call boundaries, copies or sparsity projections are left at run time (the
+    default helicopter's rates: 18.7 instead of 23.5 us per call, benchmarks/model.py). A
     graph that cannot be expanded (an MX node with no SX form other than a top-level
     linear solve; Functions it calls, even Callbacks, become SX call nodes) stays MX.
     """

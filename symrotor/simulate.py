@@ -392,9 +392,10 @@ def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
     extra cost), the other three only f and the outputs a feedback law measures.
 
     The chunk is a CasADi ``mapaccum`` evaluated by CasADi's virtual machine around the
-    compiled model functions: measured on the default helicopter it runs as fast as
-    the same chunk compiled to C (69 us per step either way), and the C compiler then
-    runs once per model instead of once per input kind, feedback law and gain.
+    compiled model functions: on the default helicopter it ran within 4% of the same
+    chunk compiled to C (70 against 68 us per step, measured side by side), and the C
+    compiler then runs once per model instead of once per input kind, feedback law
+    and gain.
     """
     law = plan.function if plan.kind == "feedback" else None
     measured = tuple(law.output_names) if law else ()
