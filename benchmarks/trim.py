@@ -33,6 +33,7 @@ sys.path = [p for p in sys.path if Path(p).resolve() != Path(__file__).resolve()
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
 
+from symrotor.compile import inline_call  # noqa: E402
 from symrotor.simulate import simulate  # noqa: E402
 from symrotor.units import deg, kts_to_ms  # noqa: E402
 from trim import trim  # noqa: E402
@@ -64,7 +65,10 @@ def frozen_fuselage(model):
     mask = np.ones(model.n_states)
     for n in BODY + ("phi", "theta", "psi_f"):
         mask[model.state_index(n)] = 0.0
-    f = ca.Function("frozen", [x, u, t], [model.f(x, u, t) * ca.DM(mask)])
+    # the model's graph inlined, so that the simulator flattens it as it does the model's
+    # own (a nested call would stay an opaque MX node and run ~2x slower)
+    xdot = inline_call(model.f, [x, u, t])[0]
+    f = ca.Function("frozen", [x, u, t], [xdot * ca.DM(mask)])
     return model.replace(f=f, name=model.name + "_frozen")
 
 

@@ -194,12 +194,13 @@ def _valid_entry(lib: Path, checksum: Path) -> bool:
         return False
 
 
-def _load(fun: ca.Function, lib: Path) -> ca.Function | None:
+def _load(name: str, lib: Path, expected: ca.Function | None = None) -> ca.Function | None:
     try:
-        loaded = ca.external(fun.name(), str(lib))
+        loaded = ca.external(name, str(lib))
     except RuntimeError:
         return None
-    if loaded.n_in() != fun.n_in() or loaded.n_out() != fun.n_out():
+    if expected is not None and (loaded.n_in() != expected.n_in()
+                                 or loaded.n_out() != expected.n_out()):
         return None
     return loaded
 
@@ -256,6 +257,15 @@ def _isolate_linear_solves(outputs: list, inputs: list) -> list:
         solve = ca.Function(f"linear_solve{i}", [A_sym, b_sym], [body], {"never_inline": True})
         calls.append(solve(A, b))
     return ca.graph_substitute(outputs, solves, calls) if solves else outputs
+
+
+def inline_call(fun: ca.Function, args: list) -> list:
+    """Call ``fun`` on MX ``args``: an MX Function is inlined (so that common
+    subexpression elimination can share its nodes with other calls), an SX Function
+    stays one call node (inlining it on MX would make one MX node per SX operation)."""
+    if fun.is_a("MXFunction"):
+        return fun.call(args, True, False)
+    return fun.call(args)
 
 
 def flat_function(name: str, inputs: list, outputs: list) -> ca.Function:
@@ -320,6 +330,54 @@ class _EntryLock:
             self.fh.close()
 
 
+def _working_compiler() -> list[str] | None:
+    """The compiler, or None after a one-time CompilerUnavailableWarning."""
+    global _warned
+    compiler = find_compiler()
+    if compiler is None:
+        _count("fallbacks")
+        if not _warned:
+            _warned = True
+            tried = os.environ.get("CC") or "cc, gcc"
+            warnings.warn(f"no working C compiler found (tried {tried}); symrotor falls back "
+                          "to CasADi's virtual machine, which is several times slower. "
+                          "Install gcc or set CC to a working compiler.",
+                          CompilerUnavailableWarning, stacklevel=3)
+    return compiler
+
+
+def _cached_library(name: str, key: str, compiler: list[str], make,
+                    expected: ca.Function | None = None) -> ca.Function:
+    """Load cache entry ``name-key``, or build it from ``make() -> (fun, source)``.
+
+    ``expected``: when known, a loaded library must have its numbers of inputs and
+    outputs (else the entry is rebuilt)."""
+    directory = cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    stem = f"{name}-{key}"
+    lib, checksum = directory / f"{stem}.so", directory / f"{stem}.sha256"
+    fun = None
+    with _EntryLock(directory / f"{stem}.lock"):
+        corrupt = False
+        if lib.exists():
+            if _valid_entry(lib, checksum):
+                loaded = _load(name, lib, expected)
+                if loaded is not None:
+                    _count("hits")
+                    return loaded
+            corrupt = True
+            log.warning("cache entry %s is corrupt; rebuilding it", lib)
+        _count("misses")
+        if corrupt:
+            _count("rebuilds")
+        fun, source = make()
+        _build(fun, source, compiler, lib, checksum)
+    loaded = _load(name, lib, fun)
+    if loaded is None:
+        raise RuntimeError(f"compiled library {lib} for {name} could not be loaded")
+    return loaded
+
+
 def compiled(fun: ca.Function, *, jit: bool = True) -> ca.Function:
     """Return ``fun`` evaluated by compiled C code, cached on disk.
 
@@ -337,46 +395,55 @@ def compiled(fun: ca.Function, *, jit: bool = True) -> ca.Function:
         disabled or no C compiler works (then a :class:`CompilerUnavailableWarning`
         is issued once per process).
     """
-    global _warned
     if not isinstance(fun, ca.Function):
         raise TypeError(f"fun must be a casadi.Function, got {type(fun).__name__}")
     if not jit or not jit_enabled():
         return fun
-    compiler = find_compiler()
+    compiler = _working_compiler()
     if compiler is None:
-        _count("fallbacks")
-        if not _warned:
-            _warned = True
-            tried = os.environ.get("CC") or "cc, gcc"
-            warnings.warn(f"no working C compiler found (tried {tried}); symrotor falls back "
-                          "to CasADi's virtual machine, which is several times slower. "
-                          "Install gcc or set CC to a working compiler.",
-                          CompilerUnavailableWarning, stacklevel=2)
         return fun
     source = _generate_source(fun)
-    key = _entry_key(source, compiler)
-    directory = cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
-    stem = f"{fun.name()}-{key}"
-    lib, checksum = directory / f"{stem}.so", directory / f"{stem}.sha256"
-    with _EntryLock(directory / f"{stem}.lock"):
-        corrupt = False
-        if lib.exists():
-            if _valid_entry(lib, checksum):
-                loaded = _load(fun, lib)
-                if loaded is not None:
-                    _count("hits")
-                    return loaded
-            corrupt = True
-            log.warning("cache entry %s is corrupt; rebuilding it", lib)
-        _count("misses")
-        if corrupt:
-            _count("rebuilds")
-        _build(fun, source, compiler, lib, checksum)
-    loaded = _load(fun, lib)
-    if loaded is None:
-        raise RuntimeError(f"compiled library {lib} for {fun.name()} could not be loaded")
-    return loaded
+
+    return _cached_library(fun.name(), _entry_key(source, compiler), compiler,
+                           lambda: (fun, source), expected=fun)
+
+
+def compiled_deferred(name: str, identity: str, build, *, jit: bool = True) -> ca.Function:
+    """``compiled(build())``, cached under ``identity``: ``build`` runs only on a miss.
+
+    For Functions that are expensive to form or to generate code for (the helicopter's
+    Jacobians: about 1.5 s of common-subexpression merging and code generation), a
+    cheap identity of what they are made of replaces the generated source as the cache
+    key, so a warm cache loads the library without building anything.
+
+    Parameters
+    ----------
+    name : str
+        Name of the Function ``build`` returns.
+    identity : str
+        Determines the Function completely: e.g. a digest of the serialized inputs
+        it is derived from plus a tag of the recipe (change the tag when the recipe
+        changes). The compiler, flags and CasADi version are added here.
+    build : callable
+        ``build() -> casadi.Function`` named ``name``.
+    jit : bool
+        False returns ``build()`` uncompiled (as does ``SYMROTOR_JIT=0``).
+    """
+    if not isinstance(identity, str) or not identity:
+        raise ValueError(f"identity must be a non-empty string, got {identity!r}")
+    if not jit or not jit_enabled():
+        return build()
+    compiler = _working_compiler()
+    if compiler is None:
+        return build()
+
+    def make():
+        fun = build()
+        if not isinstance(fun, ca.Function) or fun.name() != name:
+            raise ValueError(f"build() must return a casadi.Function named {name!r}")
+        return fun, _generate_source(fun)
+
+    return _cached_library(name, _entry_key("deferred\0" + identity, compiler), compiler, make)
 
 
 def compiled_all(funs, *, jit: bool = True) -> list:

@@ -13,12 +13,17 @@ compiled functions are built lazily on first use and cached on disk.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
+
+# Tag of how jacobian_function is formed from f and g (part of its cache key): change it
+# when the recipe changes, so that libraries built by the old recipe are not reused.
+_JACOBIAN_RECIPE = "jacobian-flat-cse-v1"
 
 FRAMES = ("rotating", "fixed", "none")
 
@@ -185,23 +190,30 @@ class SymbolicModel:
 
     @cached_property
     def jacobian_function(self) -> ca.Function:
-        """Compiled ``(x, u, t) -> (A, B, C, D)``: exact Jacobians of f and g."""
-        x, u, t = self._symbols
-        xdot, y = self.f(x, u, t), self.g(x, u, t)
-        return self._compile("jac", [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
-                                     ca.jacobian(y, x), ca.jacobian(y, u)])
+        """Compiled ``(x, u, t) -> (A, B, C, D)``: exact Jacobians of f and g.
 
-    @cached_property
-    def rhs_jacobian_function(self) -> ca.Function:
-        """Compiled ``(x, u, t) -> (df/dx, df/du, df/dt)``: exact, without the outputs' part.
-
-        A quarter of the cost of :attr:`jacobian_function` on the helicopter, for
-        solvers that need only the state equations' Jacobian (harmonic-balance trim).
+        Differentiated with f and g inlined and their common subexpressions merged
+        (:func:`symrotor.compile.flat_function`): on the helicopter the Jacobians then
+        share the mass-matrix and aerodynamic work, which makes them 4x cheaper to
+        evaluate and 3x faster to compile than differentiating the two call nodes.
         """
-        x, u, t = self._symbols
-        xdot = self.f(x, u, t)
-        return self._compile("rhsjac", [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
-                                        ca.jacobian(xdot, t)])
+        from .compile import compiled_deferred, flat_function, inline_call
+
+        name = f"{self.name}_jac"
+
+        def build():
+            x, u, t = self._symbols
+            xdot = inline_call(self.f, [x, u, t])[0]
+            y = inline_call(self.g, [x, u, t])[0]
+            return flat_function(name, [x, u, t],
+                                 [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
+                                  ca.jacobian(y, x), ca.jacobian(y, u)])
+
+        # f and g determine the Jacobians: their serialization (0.2 s on the helicopter)
+        # keys the cache, so a warm cache skips the merging and code generation (1.5 s)
+        digest = hashlib.sha256(self.f.serialize().encode())
+        digest.update(self.g.serialize().encode())
+        return compiled_deferred(name, f"{_JACOBIAN_RECIPE}:{digest.hexdigest()}", build)
 
     # -- numpy evaluation ---------------------------------------------------------------
     def _check(self, x, u):

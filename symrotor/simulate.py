@@ -43,7 +43,7 @@ import casadi as ca
 import numpy as np
 
 from ._results import ResultIO
-from .compile import compiled_all, flat_function
+from .compile import compiled_all, flat_function, inline_call
 from .model import SymbolicModel
 
 __all__ = ["FeedbackLaw", "SimulationError", "SimulationResult", "simulate"]
@@ -344,23 +344,14 @@ def _closed_loop(model: SymbolicModel, plan: _InputPlan):
             n_aug)
 
 
-def _inline(fun: ca.Function, args: list) -> list:
-    """Call ``fun`` on MX ``args``: an MX Function is inlined (so that common
-    subexpression elimination can share its nodes with other calls), an SX Function
-    stays one call node (inlining it on MX would make one MX node per SX operation)."""
-    if fun.is_a("MXFunction"):
-        return fun.call(args, True, False)
-    return fun.call(args)
-
-
 def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Function:
     """Fast (uncompiled) (x, u, t) -> xdot, or -> (xdot, y) with the outputs
     ``output_names`` of the model (see :func:`symrotor.compile.flat_function`)."""
     x, u, t = ca.MX.sym("x", model.n_states), ca.MX.sym("u", model.n_inputs), ca.MX.sym("t")
-    outputs = _inline(model.f, [x, u, t])
+    outputs = inline_call(model.f, [x, u, t])
     label = re.sub(r"\W", "_", model.name)
     if output_names:
-        y = _inline(model.g, [x, u, t])[0]
+        y = inline_call(model.g, [x, u, t])[0]
         outputs.append(ca.vertcat(*[y[model.output_names.index(n)] for n in output_names]))
         label += "_rates_outputs" if output_names == model.output_names else "_rates_measured"
     else:

@@ -346,7 +346,7 @@ class HarmonicBalance:
         """``(c, u) -> R`` by the model's compiled code, with its exact Jacobian attached.
 
         The Jacobian is assembled in closed form from the compiled per-sample
-        Jacobians ``A_j = df/dx``, ``B_j = df/du`` (:attr:`SymbolicModel.rhs_jacobian_function`):
+        Jacobians ``A_j = df/dx``, ``B_j = df/du`` (:attr:`SymbolicModel.jacobian_function`):
         ``dR/dc = D - Gr blkdiag(A_j) P``, ``dR/du = -Gr [B_0; B_1; ...]``, one compiled
         Jacobian per physics sample and a few dense products, instead of CasADi's
         directional sweeps through the mapped model in its virtual machine. First
@@ -366,7 +366,7 @@ class HarmonicBalance:
         U = ca.repmat(u, 1, m_r)
         T = ca.DM(t).T
         r = ca.mtimes(D, c) - ca.mtimes(Gr, ca.vec(model.rhs_function.map(m_r)(X, U, T)))
-        A, B, _ = model.rhs_jacobian_function.map(m_r)(X, U, T)  # (nx, nx m_r), (nx, nu m_r)
+        A, B, _, _ = model.jacobian_function.map(m_r)(X, U, T)  # (nx, nx m_r), (nx, nu m_r)
         nu = model.n_inputs
         rows = [ca.mtimes(A[:, j * nx:(j + 1) * nx], ca.DM(P[j * nx:(j + 1) * nx, :]))
                 for j in range(m_r)]
