@@ -197,7 +197,7 @@ class SymbolicModel:
         share the mass-matrix and aerodynamic work, which makes them 4x cheaper to
         evaluate and 3x faster to compile than differentiating the two call nodes.
         """
-        from .compile import compiled_deferred, flat_function, inline_call
+        from .compile import compiled, compiled_deferred, flat_function, inline_call
 
         name = f"{self.name}_jac"
 
@@ -211,8 +211,11 @@ class SymbolicModel:
 
         # f and g determine the Jacobians: their serialization (0.2 s on the helicopter)
         # keys the cache, so a warm cache skips the merging and code generation (1.5 s)
-        digest = hashlib.sha256(self.f.serialize().encode())
-        digest.update(self.g.serialize().encode())
+        try:
+            digest = hashlib.sha256(self.f.serialize().encode())
+            digest.update(self.g.serialize().encode())
+        except RuntimeError:  # not serializable (e.g. a Callback): key by the source
+            return compiled(build())
         return compiled_deferred(name, f"{_JACOBIAN_RECIPE}:{digest.hexdigest()}", build)
 
     # -- numpy evaluation ---------------------------------------------------------------
