@@ -378,72 +378,89 @@ def _cached_library(name: str, key: str, compiler: list[str], make,
     return loaded
 
 
-def compiled(fun: ca.Function, *, jit: bool = True) -> ca.Function:
+@dataclass(frozen=True)
+class DeferredFunction:
+    """A Function to compile that is built only when the cache has no library for it.
+
+    For Functions that are expensive to form or to generate code for (the
+    helicopter's Jacobians: about 1.5 s of common-subexpression merging and code
+    generation), a cheap ``identity`` of what they are made of replaces the generated
+    source as the cache key, so a warm cache loads the library without building
+    anything.
+
+    Attributes
+    ----------
+    name : str
+        Name of the Function ``build`` returns.
+    identity : str
+        Determines the Function completely: e.g. a digest of the serialized Functions
+        it is derived from (:attr:`symrotor.model.SymbolicModel.definition_digest`)
+        plus a tag of the recipe (change the tag when the recipe changes). The
+        compiler, flags and CasADi version are added to the key.
+    build : callable
+        ``build() -> casadi.Function`` named ``name``.
+    """
+
+    name: str
+    identity: str
+    build: object
+
+    def __post_init__(self):
+        if not isinstance(self.identity, str) or not self.identity:
+            raise ValueError(f"identity must be a non-empty string, got {self.identity!r}")
+        if not callable(self.build):
+            raise ValueError("build must be callable: build() -> casadi.Function")
+
+    def function(self) -> ca.Function:
+        """Build the Function (checks its name)."""
+        fun = self.build()
+        if not isinstance(fun, ca.Function) or fun.name() != self.name:
+            raise ValueError(f"build() must return a casadi.Function named {self.name!r}")
+        return fun
+
+
+def compiled(fun, *, jit: bool = True) -> ca.Function:
     """Return ``fun`` evaluated by compiled C code, cached on disk.
 
     Parameters
     ----------
-    fun : casadi.Function
-        Any code-generatable Function (SX or MX; no Callbacks).
+    fun : casadi.Function or DeferredFunction
+        Any code-generatable Function (SX or MX; no Callbacks), or the recipe of one
+        (built only on a cache miss, keyed by its identity).
     jit : bool
-        False returns ``fun`` unchanged (as does ``SYMROTOR_JIT=0``).
+        False returns the Function unchanged (as does ``SYMROTOR_JIT=0``).
 
     Returns
     -------
     casadi.Function
-        Same name, inputs and outputs as ``fun``; ``fun`` itself when compilation is
-        disabled or no C compiler works (then a :class:`CompilerUnavailableWarning`
-        is issued once per process).
+        Same name, inputs and outputs as the Function; the Function itself when
+        compilation is disabled or no C compiler works (then a
+        :class:`CompilerUnavailableWarning` is issued once per process).
     """
-    if not isinstance(fun, ca.Function):
-        raise TypeError(f"fun must be a casadi.Function, got {type(fun).__name__}")
+    deferred = isinstance(fun, DeferredFunction)
+    if not deferred and not isinstance(fun, ca.Function):
+        raise TypeError(f"fun must be a casadi.Function or DeferredFunction, got "
+                        f"{type(fun).__name__}")
     if not jit or not jit_enabled():
-        return fun
+        return fun.function() if deferred else fun
     compiler = _working_compiler()
     if compiler is None:
-        return fun
-    source = _generate_source(fun)
+        return fun.function() if deferred else fun
+    if deferred:
+        def make():
+            built = fun.function()
+            return built, _generate_source(built)
 
+        key = _entry_key("deferred\0" + fun.identity, compiler)
+        return _cached_library(fun.name, key, compiler, make)
+    source = _generate_source(fun)
     return _cached_library(fun.name(), _entry_key(source, compiler), compiler,
                            lambda: (fun, source), expected=fun)
 
 
 def compiled_deferred(name: str, identity: str, build, *, jit: bool = True) -> ca.Function:
-    """``compiled(build())``, cached under ``identity``: ``build`` runs only on a miss.
-
-    For Functions that are expensive to form or to generate code for (the helicopter's
-    Jacobians: about 1.5 s of common-subexpression merging and code generation), a
-    cheap identity of what they are made of replaces the generated source as the cache
-    key, so a warm cache loads the library without building anything.
-
-    Parameters
-    ----------
-    name : str
-        Name of the Function ``build`` returns.
-    identity : str
-        Determines the Function completely: e.g. a digest of the serialized inputs
-        it is derived from plus a tag of the recipe (change the tag when the recipe
-        changes). The compiler, flags and CasADi version are added here.
-    build : callable
-        ``build() -> casadi.Function`` named ``name``.
-    jit : bool
-        False returns ``build()`` uncompiled (as does ``SYMROTOR_JIT=0``).
-    """
-    if not isinstance(identity, str) or not identity:
-        raise ValueError(f"identity must be a non-empty string, got {identity!r}")
-    if not jit or not jit_enabled():
-        return build()
-    compiler = _working_compiler()
-    if compiler is None:
-        return build()
-
-    def make():
-        fun = build()
-        if not isinstance(fun, ca.Function) or fun.name() != name:
-            raise ValueError(f"build() must return a casadi.Function named {name!r}")
-        return fun, _generate_source(fun)
-
-    return _cached_library(name, _entry_key("deferred\0" + identity, compiler), compiler, make)
+    """``compiled(DeferredFunction(name, identity, build))``: ``build`` runs only on a miss."""
+    return compiled(DeferredFunction(name, identity, build), jit=jit)
 
 
 def compiled_all(funs, *, jit: bool = True) -> list:
@@ -451,7 +468,7 @@ def compiled_all(funs, *, jit: bool = True) -> list:
 
     Parameters
     ----------
-    funs : iterable of casadi.Function
+    funs : iterable of casadi.Function or DeferredFunction
     jit : bool
         As for :func:`compiled`.
 

@@ -21,8 +21,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-# Tag of how jacobian_function is formed from f and g (part of its cache key): change it
-# when the recipe changes, so that libraries built by the old recipe are not reused.
+# Tag of how jacobian_function is formed from f and g (part of its cache key with
+# definition_digest): change it when the recipe changes, so that libraries built by the
+# old recipe are not reused.
 _JACOBIAN_RECIPE = "jacobian-flat-cse-v1"
 
 FRAMES = ("rotating", "fixed", "none")
@@ -197,7 +198,7 @@ class SymbolicModel:
         share the mass-matrix and aerodynamic work, which makes them 4x cheaper to
         evaluate and 3x faster to compile than differentiating the two call nodes.
         """
-        from .compile import compiled, compiled_deferred, flat_function, inline_call
+        from .compile import DeferredFunction, compiled, flat_function, inline_call
 
         name = f"{self.name}_jac"
 
@@ -209,14 +210,27 @@ class SymbolicModel:
                                  [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
                                   ca.jacobian(y, x), ca.jacobian(y, u)])
 
-        # f and g determine the Jacobians: their serialization (0.2 s on the helicopter)
-        # keys the cache, so a warm cache skips the merging and code generation (1.5 s)
+        if self.definition_digest is None:
+            return compiled(build())
+        return compiled(DeferredFunction(
+            name, f"{_JACOBIAN_RECIPE}:{self.definition_digest}", build))
+
+    @cached_property
+    def definition_digest(self) -> str | None:
+        """SHA-256 of the serialized f and g: what every derived Function is made of.
+
+        Keys the compile cache of Functions derived from the model
+        (:class:`symrotor.compile.DeferredFunction`), so that a warm cache loads them
+        without forming them (0.2 s on the helicopter, against 1.5 s to form and
+        generate code for its Jacobians). None when f or g cannot be serialized
+        (e.g. a Callback); their Functions are then keyed by their generated source.
+        """
         try:
             digest = hashlib.sha256(self.f.serialize().encode())
             digest.update(self.g.serialize().encode())
-        except RuntimeError:  # not serializable (e.g. a Callback): key by the source
-            return compiled(build())
-        return compiled_deferred(name, f"{_JACOBIAN_RECIPE}:{digest.hexdigest()}", build)
+        except RuntimeError:
+            return None
+        return digest.hexdigest()
 
     # -- numpy evaluation ---------------------------------------------------------------
     def _check(self, x, u):

@@ -43,7 +43,7 @@ import casadi as ca
 import numpy as np
 
 from ._results import ResultIO
-from .compile import compiled_all, flat_function, inline_call
+from .compile import DeferredFunction, compiled_all, flat_function, inline_call
 from .model import SymbolicModel
 
 __all__ = ["FeedbackLaw", "SimulationError", "SimulationResult", "simulate"]
@@ -344,19 +344,38 @@ def _closed_loop(model: SymbolicModel, plan: _InputPlan):
             n_aug)
 
 
+# Tag of how the flat rate functions are formed from the model (part of their cache key
+# with the model's definition_digest): change it when _fast_model_function changes.
+_RATES_RECIPE = "rates-flat-cse-v1"
+
+
+def _rates_label(model: SymbolicModel, output_names: tuple) -> str:
+    label = re.sub(r"\W", "_", model.name)
+    if not output_names:
+        return label + "_rates"
+    return label + ("_rates_outputs" if output_names == model.output_names
+                    else "_rates_measured")
+
+
 def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Function:
     """Fast (uncompiled) (x, u, t) -> xdot, or -> (xdot, y) with the outputs
     ``output_names`` of the model (see :func:`symrotor.compile.flat_function`)."""
     x, u, t = ca.MX.sym("x", model.n_states), ca.MX.sym("u", model.n_inputs), ca.MX.sym("t")
     outputs = inline_call(model.f, [x, u, t])
-    label = re.sub(r"\W", "_", model.name)
     if output_names:
         y = inline_call(model.g, [x, u, t])[0]
         outputs.append(ca.vertcat(*[y[model.output_names.index(n)] for n in output_names]))
-        label += "_rates_outputs" if output_names == model.output_names else "_rates_measured"
-    else:
-        label += "_rates"
-    return flat_function(label, [x, u, t], outputs)
+    return flat_function(_rates_label(model, output_names), [x, u, t], outputs)
+
+
+def _rates_to_compile(model: SymbolicModel, output_names: tuple):
+    """:func:`_fast_model_function`, deferred (keyed by the model's digest) when possible:
+    a warm cache then loads it without forming the flat graph."""
+    if model.definition_digest is None:
+        return _fast_model_function(model, output_names)
+    identity = f"{_RATES_RECIPE}:{'|'.join(output_names)}:{model.definition_digest}"
+    return DeferredFunction(_rates_label(model, output_names), identity,
+                            lambda: _fast_model_function(model, output_names))
 
 
 _rates_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -368,7 +387,7 @@ def _model_rates(model: SymbolicModel, *selections: tuple) -> list:
     :func:`_rk4_chunk`), so a new law or gain does not need the C compiler."""
     per_model = _rates_cache.setdefault(model, {})
     missing = list(dict.fromkeys(s for s in selections if s not in per_model))
-    built = compiled_all(_fast_model_function(model, s) for s in missing)
+    built = compiled_all(_rates_to_compile(model, s) for s in missing)
     per_model.update(zip(missing, built, strict=True))
     return [per_model[s] for s in selections]
 

@@ -235,3 +235,27 @@ def test_progress_lines_go_to_stderr(capsys, monkeypatch):
     assert "symrotor.simulate: t = " in err and "done" in err
     simulate(oscillator(), [1, 0], 2.0, [0.0], dt=0.001, progress=False)
     assert capsys.readouterr().err == ""
+
+
+def test_definition_digest_identifies_the_model():
+    # the digest keys the compiled rates and Jacobians: equal for the same equations built
+    # twice, different when a coefficient changes
+    assert oscillator(2.0).definition_digest == oscillator(2.0).definition_digest
+    assert oscillator(2.0).definition_digest != oscillator(2.5).definition_digest
+
+
+def test_warm_cache_loads_the_rates_without_forming_them(monkeypatch):
+    # A second process-like start (fresh model object, per-model memo empty) must load the
+    # compiled rates by their identity, without forming the flat graph again.
+    import sys
+
+    sim = sys.modules["symrotor.simulate"]  # the module (symrotor.simulate is the function)
+    model = oscillator(3.0, 0.1, name="osc_deferred")
+    simulate(model, [1.0, 0.0], 1.0, 0.0, dt=0.01, progress=False)
+    built = []
+    original = sim._fast_model_function
+    monkeypatch.setattr(sim, "_fast_model_function",
+                        lambda *a: built.append(a) or original(*a))
+    again = oscillator(3.0, 0.1, name="osc_deferred")
+    res = simulate(again, [1.0, 0.0], 1.0, 0.0, dt=0.01, progress=False)
+    assert built == [] and np.all(np.isfinite(res.states))
