@@ -24,7 +24,8 @@ every blade.
 Rotor symmetry in time: when, in addition, every non-blade state (fuselage, inflow)
 carries only multiples of N/rev, the state at ``t + T/N`` is the state at ``t`` with
 the blades relabelled (blade b takes the place of blade b + 1), and a model with
-identical blades gives the same relabelled rates. The physics is then evaluated at
+identical blades, whose time dependence is only through the blade azimuths, gives the
+same relabelled rates (turn ``symmetric_sampling`` off for a model that is not). The physics is then evaluated at
 the first ``M/N`` samples only: blade 0's residual at ``t_j + b T/N`` is blade b's at
 ``t_j``, the fuselage and inflow residuals repeat with period ``T/N``. This is exact
 (the same Galerkin equations, to round-off) and cuts the cost of every residual and
