@@ -13,6 +13,12 @@ on its scaled equations, which leaves mean accelerations ~1e-13; periodic by
 construction), so the ratio is conservative. The lightly damped lag mode (0.7/rev,
 ~1 % structural damping) is what makes marching to a periodic state slow.
 
+Timings: "cold" is the first trim in the process with the compiled libraries already
+on disk (it loads them and builds the IPOPT solver; nothing is compiled), "warm" a
+repeated trim of the same model (the solver is reused, as in a sweep or a study). The
+compile itself (first use on a machine, ~20 s for the helicopter's Jacobians) is
+outside both. Both methods are timed best of several runs.
+
 Prints the timings, the ratios, the control differences, and one JSON line.
 Uses ``symrotor.default_helicopter()`` when it is available, else the toy
 helicopter of the tests.
