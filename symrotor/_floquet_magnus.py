@@ -41,11 +41,6 @@ NODES = np.array([0.5 - _SQRT15 / 10.0, 0.5, 0.5 + _SQRT15 / 10.0])
 # enough that the per-call overhead of numpy is small beside the matrix products.
 _CHUNK_BYTES = 2**19
 _DEGREES = (8, 12, 16, 20)
-# OpenBLAS runs a GEMM on one thread when m * n * k <= 65536 * 4. The thin products
-# below (few basis functions or powers against many matrix entries) are split to stay
-# under that size: on a shared machine the threads of a parallel GEMM of this shape
-# wait for each other (measured 5x slower under load) and gain nothing when quiet.
-_SINGLE_THREAD_MNK = 65536 * 4
 _FACTORIALS = np.array([math.factorial(k) for k in range(max(_DEGREES) + 2)], dtype=float)
 
 
@@ -54,25 +49,6 @@ def trig_basis_coefficients(M0: np.ndarray, Mc: np.ndarray, Ms: np.ndarray) -> n
     n = M0.shape[0]
     return np.concatenate([M0.reshape(1, n * n), Mc.reshape(-1, n * n),
                            Ms.reshape(-1, n * n)])
-
-
-def thin_matmul(left: np.ndarray, right: np.ndarray) -> np.ndarray:
-    """left (r, k) @ right (k, c), as products of at most _SINGLE_THREAD_MNK each."""
-    r, k = left.shape
-    c = right.shape[1]
-    pieces = max(1, math.ceil(r * k * c / _SINGLE_THREAD_MNK))
-    if pieces == 1:
-        return left @ right
-    out = np.empty((r, c))
-    if r >= c:
-        step = math.ceil(r / pieces)
-        for a in range(0, r, step):
-            np.matmul(left[a:a + step], right, out=out[a:a + step])
-    else:
-        step = math.ceil(c / pieces)
-        for a in range(0, c, step):
-            np.matmul(left, right[:, a:a + step], out=out[:, a:a + step])
-    return out
 
 
 def _basis(times: np.ndarray, omega: float, K: int) -> np.ndarray:
@@ -92,7 +68,7 @@ def magnus_omegas(coefficients: np.ndarray, omega: float, K: int, t_start: np.nd
     comb = np.array([[0.0, h, 0.0], [-s2, 0.0, s2], [s3, -2 * s3, s3],
                      [s3 / 12, h - s3 / 6, s3 / 12], [-s3, -20 * h + 2 * s3, -s3]])
     weights = np.einsum("cj,kjb->ckb", comb, basis)  # (5, nk, basis)
-    a1, a2, a3, base, x0 = thin_matmul(weights.reshape(5 * nk, -1),
+    a1, a2, a3, base, x0 = np.matmul(weights.reshape(5 * nk, -1),
                                        coefficients).reshape(5, nk, n, n)
     c1 = a1 @ a2
     c1 -= a2 @ a1
@@ -150,7 +126,7 @@ def expm_taylor(X: np.ndarray, tol: float) -> np.ndarray:
     # B_j = sum_{i<4} X^i / (4j + i)!: all B_j from one product with the powers.
     q = degree // 4
     weights = 1.0 / _FACTORIALS[:4 * q].reshape(q, 4)
-    blocks = thin_matmul(weights, powers.reshape(4, -1)).reshape(q, nk, n, n)
+    blocks = (weights @ powers.reshape(4, -1)).reshape(q, nk, n, n)
     result = blocks[q - 1]
     result += X4 * (1.0 / _FACTORIALS[4 * q])
     for j in range(q - 2, -1, -1):

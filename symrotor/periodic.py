@@ -30,12 +30,14 @@ real multipliers on the included edge +w/2) and sorted by decreasing real part.
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from . import _floquet_magnus as _mg
 from . import _floquet_numerics as _num
@@ -54,6 +56,26 @@ _MATRICES = ("A", "B", "C", "D")
 # Negative real multipliers: angles within this distance [rad] of -pi are put on +pi.
 _EDGE_SNAP_MONODROMY = 1e-9
 _EDGE_SNAP_HILL = 1e-7
+
+
+@functools.cache
+def _blas_controller() -> ThreadpoolController:
+    # The controller sees the BLAS libraries loaded when it is created: load scipy's
+    # (it has its own OpenBLAS besides numpy's) first.
+    import scipy.linalg  # noqa: F401
+
+    return ThreadpoolController()
+
+
+def _single_threaded_blas():
+    """Context in which BLAS and LAPACK run on one thread.
+
+    The monodromy is thousands of small stacked products and solves (40-160 rows):
+    threads gain nothing on them when the machine is idle and lose a lot when another
+    process holds a core (measured with one core busy: Gauss-Legendre 0.18 s -> 0.066 s,
+    Magnus 0.014 s -> 0.009 s on benchmarks/floquet.py's 40-state system).
+    """
+    return _blas_controller().limit(limits=1, user_api="blas")
 
 
 class FloquetAccuracyWarning(UserWarning):
@@ -648,7 +670,8 @@ class PeriodicSystem(ResultIO):
         FloquetResult
         """
         if method == "monodromy":
-            return self._floquet_monodromy(rtol, order, segments, max_steps)
+            with _single_threaded_blas():
+                return self._floquet_monodromy(rtol, order, segments, max_steps)
         if method == "hill":
             return self._floquet_hill(harmonics, check_convergence, hill_tol)
         raise ValueError(f"method must be 'monodromy' or 'hill', got {method!r}")

@@ -146,3 +146,28 @@ def test_from_function_with_empty_input_and_output_blocks():
                    np.zeros((0, 0))), 2 * np.pi, 16)
     assert sys_.n_inputs == 0 and sys_.n_outputs == 0
     np.testing.assert_allclose(sys_.floquet().exponents.real, [-1.0], rtol=1e-8)
+
+
+def test_monodromy_runs_blas_on_one_thread(monkeypatch):
+    # The monodromy's small stacked products lose to thread hand-offs on a shared
+    # machine; floquet() must run them with BLAS limited to one thread, and restore it.
+    from threadpoolctl import threadpool_info
+
+    import symrotor.periodic as periodic
+
+    seen = []
+    original = periodic.PeriodicSystem._floquet_monodromy
+
+    def spy(self, *args):
+        seen.extend(p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas")
+        return original(self, *args)
+
+    sys_ = PeriodicSystem.from_trigonometric(np.array([[0.0, 1.0], [-4.0, -0.1]]),
+                                             [np.array([[0.0, 0.0], [0.5, 0.0]])],
+                                             [np.zeros((2, 2))], period=1.0)
+    sys_.floquet()  # loads every BLAS library the computation uses
+    before = [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+    monkeypatch.setattr(periodic.PeriodicSystem, "_floquet_monodromy", spy)
+    sys_.floquet()
+    assert seen and all(n == 1 for n in seen)
+    assert [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"] == before
