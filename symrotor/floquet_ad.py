@@ -1,17 +1,22 @@
 """Floquet exponents with exact parameter sensitivities (for gradient-based design).
 
 The monodromy matrix of x' = A(t, p) x is computed by a fixed-step fourth-order
-Runge-Kutta product inside one CasADi graph, so its derivative with respect to the
-parameters p is exact for that discretisation (automatic differentiation, forward
-mode: one sweep per parameter). The exponent derivatives follow from first-order
-eigenvalue perturbation with left and right eigenvectors,
+Runge-Kutta product together with its parameter sensitivities S_j = dPhi/dp_j,
+marched by the same RK4 steps on the variational equations
+S_j' = A S_j + (dA/dp_j) Phi. For an explicit fixed-step scheme this is exactly the
+forward-mode derivative of the discrete product (internal and external
+differentiation coincide), so the gradient is exact for that discretisation; dA/dp
+comes from CasADi's AD of the parametric part. Phi and all S_j are stacked side by
+side, so a stage is two matrix products (BLAS) whatever the number of parameters.
+The exponent derivatives follow from first-order eigenvalue perturbation with left
+and right eigenvectors,
 
     d mu_i / dp = l_i^H (d Phi / dp) r_i / (l_i^H r_i),   eta_i = ln(mu_i) / T.
 
 ``A(t, p) = A_fixed(t) + A_param(t, p)``: the fixed part is sampled numerically (any
 callable, e.g. ``PeriodicSystem.A``), the parametric part is a CasADi Function
-``(t, p) -> matrix``. Only the parametric part enters the AD graph as expressions,
-which keeps it small.
+``(t, p) -> matrix``, evaluated with its p-Jacobian at all RK4 nodes in one mapped
+call per parameter value.
 
 Eigenvalue derivatives break down where eigenvalues coalesce; for constraints use a
 smooth aggregate of the real parts such as :func:`ks_max`
@@ -32,8 +37,11 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from ._floquet_numerics import fold_angle
+from ._floquet_numerics import fold_angle, ordered_product
 from ._results import ResultIO
+
+# Bytes of the stacked per-step arrays formed at once (P_k, Q_k and their factors).
+_CHUNK_BYTES = 2**24
 
 
 @dataclass(frozen=True)
@@ -134,14 +142,106 @@ class ParametricMonodromy:
             raise ValueError(f"n_steps must be >= 1, got {n_steps}")
         self.n_steps = int(n_steps)
         h = self.period / self.n_steps
+        self._h = h
         t0 = np.arange(self.n_steps) * h
-        stages = [t0, t0 + h / 2, t0 + h]
-        # Fixed part sampled at the stage times, stacked horizontally (n x n*n_steps).
-        self._fixed = [np.hstack([np.asarray(a_fixed(t), dtype=float) for t in ts])
-                       for ts in stages]
-        self._times = t0.reshape(1, -1)
-        self._stage_data = [self._sample_data(ts) for ts in stages]
-        self._function = self._build(h)
+        # RK4 node times, node-major per step: (t_k, t_k + h/2, t_k + h) for each k
+        self._nodes = np.stack([t0, t0 + h / 2, t0 + h], axis=1).reshape(-1)
+        # fixed part at the nodes (n_steps, 3, n, n), sampled once
+        self._fixed = np.stack([np.asarray(a_fixed(t), dtype=float)
+                                for t in self._nodes]).reshape(self.n_steps, 3, self.n, self.n)
+        self._node_data = self._sample_data(self._nodes)
+        t_s, p_s = ca.SX.sym("t"), ca.SX.sym("p", self.n_p)
+        d_s = ca.SX.sym("d", max(self.n_d, 1))
+        a_sym = self.a_param(*([t_s, p_s] if self._data is None else [t_s, p_s, d_s]))
+        # Only the entries of A_param that depend on p enter the sensitivities (for an
+        # HHC loop: the compensator's rows): keep the dense block rows R x columns C.
+        depends = np.array(ca.jacobian(ca.vec(a_sym), p_s).sparsity().get_triplet()[0],
+                           dtype=int)
+        self._rows = np.unique(depends % self.n)
+        self._cols = np.unique(depends // self.n)
+        block = a_sym[self._rows.tolist(), self._cols.tolist()] if depends.size else ca.SX(0, 0)
+        self._value_nodes = ca.Function("a_param", [t_s, p_s, d_s],
+                                        [ca.vec(a_sym)]).map(self._nodes.size)
+        self._jac_nodes = ca.Function("a_param_jac", [t_s, p_s, d_s],
+                                      [ca.densify(ca.jacobian(ca.vec(block), p_s))]
+                                      ).map(self._nodes.size)
+
+    def _node_args(self, p: np.ndarray):
+        return (self._nodes[None, :], np.tile(p[:, None], (1, self._nodes.size)),
+                self._node_data)
+
+    def _param_nodes(self, p: np.ndarray) -> np.ndarray:
+        """A_param at the nodes, (n_steps, 3, n, n)."""
+        m, n = self._nodes.size, self.n
+        # column k of the mapped output is vec(A) at node k (column-major: (r, c) at r + n c)
+        a = np.asarray(self._value_nodes(*self._node_args(p))).T.reshape(m, n, n)
+        return a.transpose(0, 2, 1).reshape(self.n_steps, 3, n, n)
+
+    def _param_jacobian_nodes(self, p: np.ndarray) -> np.ndarray:
+        """d A_param[R, C] / dp at the nodes, (n_steps, 3, n_p, |R|, |C|)."""
+        m, nr, nc = self._nodes.size, self._rows.size, self._cols.size
+        da = np.asarray(self._jac_nodes(*self._node_args(p)))  # (nr nc, n_p m)
+        da = da.reshape(nc, nr, m, self.n_p).transpose(2, 3, 1, 0)  # vec is column-major
+        return da.reshape(self.n_steps, 3, self.n_p, nr, nc)
+
+    def _march(self, p: np.ndarray, with_sensitivity: bool):
+        """RK4 product of Phi, and of its sensitivities S_j = dPhi/dp_j.
+
+        For the linear system the RK4 step is a matrix, Phi_{k+1} = P_k Phi_k, and on
+        the variational equations S_{k+1} = P_k S_k + Q_k Phi_k with Q_k = dP_k/dp (the
+        same step applied to [[A, 0], [dA, A]]). P_k and Q_k are formed for all steps
+        at once (stacked products, in chunks); only the recursion runs step by step.
+        """
+        n, n_p = self.n, self.n_p
+        A = self._fixed + self._param_nodes(p)
+        sens = with_sensitivity and self._rows.size > 0
+        da = self._param_jacobian_nodes(p) if sens else None
+        chunk = max(1, _CHUNK_BYTES // (8 * n * n * (n_p + 1) * 4))
+        phi = np.eye(n)
+        S = np.zeros((n_p, n, n))
+        for start in range(0, self.n_steps, chunk):
+            stop = min(self.n_steps, start + chunk)
+            P, Q = self._step_matrices(A[start:stop], None if da is None else da[start:stop])
+            if Q is None:
+                phi = ordered_product(P) @ phi
+                continue
+            for k in range(stop - start):
+                S = P[k] @ S + Q[k] @ phi
+                phi = P[k] @ phi
+        if not with_sensitivity:
+            return phi, None
+        return phi, S.transpose(1, 2, 0)
+
+    def _step_matrices(self, A: np.ndarray, da: np.ndarray | None):
+        """RK4 step matrices P (m, n, n) of x' = A x and their p-derivatives Q (m, n_p, n, n).
+
+        ``A``: (m, 3, n, n) at t_k, t_k + h/2, t_k + h; ``da``: (m, 3, n_p, |R|, |C|).
+        """
+        h, eye = self._h, np.eye(self.n)
+        A0, Am, A1 = A[:, 0], A[:, 1], A[:, 2]
+        F1 = eye + (h / 2) * A0
+        E2 = Am @ F1
+        F2 = eye + (h / 2) * E2
+        E3 = Am @ F2
+        F3 = eye + h * E3
+        E4 = A1 @ F3
+        P = eye + (h / 6) * (A0 + 2 * E2 + 2 * E3 + E4)
+        if da is None:
+            return P, None
+        rows, cols = self._rows, self._cols
+
+        def embed_times(d, F):
+            """dA (rows R, columns C) @ F, as full (m, n_p, n, n) matrices."""
+            out = np.zeros((d.shape[0], self.n_p, self.n, self.n))
+            out[:, :, rows, :] = d @ F[:, None, cols, :]
+            return out
+
+        dE1 = np.zeros((A.shape[0], self.n_p, self.n, self.n))
+        dE1[:, :, rows[:, None], cols[None, :]] = da[:, 0]
+        dE2 = embed_times(da[:, 1], F1) + (h / 2) * (Am[:, None] @ dE1)
+        dE3 = embed_times(da[:, 1], F2) + (h / 2) * (Am[:, None] @ dE2)
+        dE4 = embed_times(da[:, 2], F3) + h * (A1[:, None] @ dE3)
+        return P, (h / 6) * (dE1 + 2 * dE2 + 2 * dE3 + dE4)
 
     def _param(self, t, p):
         args = (t, p) if self._data is None else (t, p, np.asarray(self._data(t), float))
@@ -153,58 +253,19 @@ class ParametricMonodromy:
         return np.column_stack([np.asarray(self._data(t), dtype=float).reshape(-1)
                                 for t in ts])
 
-    def _build(self, h: float) -> ca.Function:
-        n = self.n
-        phi = ca.MX.sym("phi", n, n)
-        a0, am, a1 = (ca.MX.sym(f"a{k}", n, n) for k in range(3))
-        t = ca.MX.sym("t")
-        p = ca.MX.sym("p", self.n_p)
-        nd = max(self.n_d, 1)
-        d0, dm, d1 = (ca.MX.sym(f"d{k}", nd) for k in range(3))
-
-        def par(tt, dd):
-            return self.a_param(tt, p) if self._data is None else self.a_param(tt, p, dd)
-
-        A0 = a0 + par(t, d0)
-        Am = am + par(t + h / 2, dm)
-        A1 = a1 + par(t + h, d1)
-        k1 = ca.mtimes(A0, phi)
-        k2 = ca.mtimes(Am, phi + (h / 2) * k1)
-        k3 = ca.mtimes(Am, phi + (h / 2) * k2)
-        k4 = ca.mtimes(A1, phi + h * k3)
-        step = ca.Function("rk4_step", [phi, a0, am, a1, t, p, d0, dm, d1],
-                           [phi + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)])
-        walk = step.mapaccum("rk4_walk", self.n_steps)
-        F0, Fm, F1 = (ca.MX.sym(f"F{k}", n, n * self.n_steps) for k in range(3))
-        D0, Dm, D1 = (ca.MX.sym(f"D{k}", nd, self.n_steps) for k in range(3))
-        tt = ca.MX.sym("tt", 1, self.n_steps)
-        pp = ca.MX.sym("pp", self.n_p)
-        trajectory = walk(ca.MX.eye(n), F0, Fm, F1, tt, ca.repmat(pp, 1, self.n_steps),
-                          D0, Dm, D1)
-        monodromy = trajectory[:, (self.n_steps - 1) * n:]
-        jac = ca.jacobian(ca.vec(monodromy), pp)
-        inputs = [F0, Fm, F1, tt, pp, D0, Dm, D1]
-        # CasADi's virtual machine: compiling this graph to C was measured slower
-        # (2.7 MB of C, 40 s to build, 3x slower per gradient for 36 states).
-        self._value_function = ca.Function("monodromy", inputs, [monodromy])
-        return ca.Function("monodromy_sens", inputs, [monodromy, jac])
-
-    def evaluate(self, p) -> tuple[np.ndarray, np.ndarray]:
-        """Return (Phi(T), dPhi/dp) with dPhi/dp of shape (n, n, n_p)."""
+    def _checked(self, p) -> np.ndarray:
         p = np.asarray(p, dtype=float).reshape(-1)
         if p.size != self.n_p:
             raise ValueError(f"p has {p.size} entries, expected {self.n_p}")
-        phi, jac = self._function(*self._fixed, self._times, p, *self._stage_data)
-        phi = np.asarray(phi)
-        # jacobian of vec (column-major) -> reshape with Fortran order.
-        djac = np.asarray(jac).reshape(self.n, self.n, self.n_p, order="F")
-        return phi, djac
+        return p
+
+    def evaluate(self, p) -> tuple[np.ndarray, np.ndarray]:
+        """Return (Phi(T), dPhi/dp) with dPhi/dp of shape (n, n, n_p)."""
+        return self._march(self._checked(p), with_sensitivity=True)
 
     def monodromy(self, p) -> np.ndarray:
         """Phi(T) alone (no derivative), e.g. for finite-difference baselines."""
-        p = np.asarray(p, dtype=float).reshape(-1)
-        return np.asarray(self._value_function(*self._fixed, self._times, p,
-                                               *self._stage_data))
+        return self._march(self._checked(p), with_sensitivity=False)[0]
 
     def exponents(self, p) -> np.ndarray:
         """Exponents at p (sorted by decreasing real part), without gradients."""

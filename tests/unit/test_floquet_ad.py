@@ -75,3 +75,19 @@ def test_value_only_path_matches():
     mono = _mathieu(n_steps=100)
     p = [0.3, 0.05]
     np.testing.assert_allclose(mono.exponents(p), mono.sensitivity(p).exponents, rtol=1e-12)
+
+
+def test_chunked_step_matrices_give_the_same_product(monkeypatch):
+    # P_k and Q_k are formed in chunks of steps; chunk boundaries must not change the
+    # product (reference: the same computation in one chunk; only round-off differs).
+    import symrotor.floquet_ad as fad
+
+    mono = _mathieu(n_steps=300)
+    p = [0.3, 0.05]
+    phi, dphi = mono.evaluate(p)
+    monkeypatch.setattr(fad, "_CHUNK_BYTES", 8 * 2 * 2 * 3 * 4 * 7)  # 7 steps a chunk
+    phi_c, dphi_c = mono.evaluate(p)
+    np.testing.assert_allclose(phi_c, phi, rtol=1e-12, atol=1e-12 * np.abs(phi).max())
+    np.testing.assert_allclose(dphi_c, dphi, rtol=1e-12, atol=1e-12 * np.abs(dphi).max())
+    np.testing.assert_allclose(mono.monodromy(p), phi, rtol=1e-12,
+                               atol=1e-12 * np.abs(phi).max())
