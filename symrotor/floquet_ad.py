@@ -190,7 +190,8 @@ class ParametricMonodromy:
         For the linear system the RK4 step is a matrix, Phi_{k+1} = P_k Phi_k, and on
         the variational equations S_{k+1} = P_k S_k + Q_k Phi_k with Q_k = dP_k/dp (the
         same step applied to [[A, 0], [dA, A]]). P_k and Q_k are formed for all steps
-        at once (stacked products, in chunks); only the recursion runs step by step.
+        at once (stacked products, in chunks of steps) and multiplied by a pairwise
+        (tree) reduction, so no Python loop runs per step.
         """
         n, n_p = self.n, self.n_p
         A = self._fixed + self._param_nodes(p)
@@ -205,9 +206,9 @@ class ParametricMonodromy:
             if Q is None:
                 phi = ordered_product(P) @ phi
                 continue
-            for k in range(stop - start):
-                S = P[k] @ S + Q[k] @ phi
-                phi = P[k] @ phi
+            P, Q = _ordered_sensitivity_product(P, Q)
+            S = P @ S + Q @ phi
+            phi = P @ phi
         if not with_sensitivity:
             return phi, None
         return phi, S.transpose(1, 2, 0)
@@ -290,6 +291,26 @@ class ParametricMonodromy:
                                   multipliers=mu[order], vectors=right[:, order],
                                   period=self.period, parameters=np.asarray(p, float),
                                   n_steps=self.n_steps)
+
+
+def _ordered_sensitivity_product(P: np.ndarray, Q: np.ndarray):
+    """Product of the steps (P_k, Q_k), k = 0..m-1, applied in order.
+
+    A step maps (Phi, S) to (P Phi, P S + Q Phi); two steps compose as
+    (P2 P1, Q2 P1 + P2 Q1). ``P``: (m, n, n), ``Q``: (m, n_p, n, n); returns the
+    composite (n, n), (n_p, n, n). Batched pairwise reduction: log2(m) stacked products.
+    """
+    while P.shape[0] > 1:
+        m = P.shape[0]
+        even, odd = slice(0, m - m % 2, 2), slice(1, m - m % 2, 2)
+        P1, P2, Q1, Q2 = P[even], P[odd], Q[even], Q[odd]
+        P_next = P2 @ P1
+        Q_next = Q2 @ P1[:, None] + P2[:, None] @ Q1
+        if m % 2:
+            P_next = np.concatenate([P_next, P[-1:]])
+            Q_next = np.concatenate([Q_next, Q[-1:]])
+        P, Q = P_next, Q_next
+    return P[0], Q[0]
 
 
 def ks_max(values, gradients=None, rho: float = 50.0):
