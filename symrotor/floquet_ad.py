@@ -38,6 +38,7 @@ import numpy as np
 import scipy.linalg
 
 from ._floquet_numerics import fold_angle, ordered_product
+from ._numpy_call import NumpyCall
 from ._results import ResultIO
 
 # Bytes of the stacked per-step arrays formed at once (P_k, Q_k and their factors).
@@ -160,27 +161,30 @@ class ParametricMonodromy:
         self._rows = np.unique(depends % self.n)
         self._cols = np.unique(depends // self.n)
         block = a_sym[self._rows.tolist(), self._cols.tolist()] if depends.size else ca.SX(0, 0)
-        self._value_nodes = ca.Function("a_param", [t_s, p_s, d_s],
-                                        [ca.vec(a_sym)]).map(self._nodes.size)
-        self._jac_nodes = ca.Function("a_param_jac", [t_s, p_s, d_s],
-                                      [ca.densify(ca.jacobian(ca.vec(block), p_s))]
-                                      ).map(self._nodes.size)
+        m = self._nodes.size
+        self._value_nodes = NumpyCall(ca.Function(
+            "a_param", [t_s, p_s, d_s], [ca.densify(ca.vec(a_sym))]).map(m))
+        self._jac_nodes = NumpyCall(ca.Function(
+            "a_param_jac", [t_s, p_s, d_s],
+            [ca.densify(ca.jacobian(ca.vec(block), p_s))]).map(m))
+        for call in (self._value_nodes, self._jac_nodes):
+            call.args[0][...] = self._nodes[None, :]
+            call.args[2][...] = self._node_data
 
     def _node_args(self, p: np.ndarray):
-        return (self._nodes[None, :], np.tile(p[:, None], (1, self._nodes.size)),
-                self._node_data)
+        return None, p[:, None]  # times and data are set once; p is broadcast to the nodes
 
     def _param_nodes(self, p: np.ndarray) -> np.ndarray:
         """A_param at the nodes, (n_steps, 3, n, n)."""
         m, n = self._nodes.size, self.n
         # column k of the mapped output is vec(A) at node k (column-major: (r, c) at r + n c)
-        a = np.asarray(self._value_nodes(*self._node_args(p))).T.reshape(m, n, n)
+        a = self._value_nodes(*self._node_args(p))[0].T.reshape(m, n, n)
         return a.transpose(0, 2, 1).reshape(self.n_steps, 3, n, n)
 
     def _param_jacobian_nodes(self, p: np.ndarray) -> np.ndarray:
         """d A_param[R, C] / dp at the nodes, (n_steps, 3, n_p, |R|, |C|)."""
         m, nr, nc = self._nodes.size, self._rows.size, self._cols.size
-        da = np.asarray(self._jac_nodes(*self._node_args(p)))  # (nr nc, n_p m)
+        da = self._jac_nodes(*self._node_args(p))[0]  # (nr nc, n_p m)
         da = da.reshape(nc, nr, m, self.n_p).transpose(2, 3, 1, 0)  # vec is column-major
         return da.reshape(self.n_steps, 3, self.n_p, nr, nc)
 

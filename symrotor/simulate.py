@@ -42,6 +42,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ._numpy_call import NumpyCall
 from ._results import ResultIO
 from .compile import DeferredFunction, compiled_all, flat_function, inline_call
 from .model import SymbolicModel
@@ -655,14 +656,7 @@ def _rk4_advance(model, plan, chunk_steps):
     # Evaluate on preallocated numpy buffers: converting the chunk's results from
     # casadi.DM to numpy took ~8% of a helicopter run.
     n = chunk_steps
-    X_in = np.zeros(fun.nnz_in(0))
-    data = np.zeros((fun.size1_in(1), n), order="F")
-    results = [np.zeros((fun.size1_out(i), n), order="F") for i in range(fun.n_out())]
-    buffer, evaluate = fun.buffer()
-    buffer.set_arg(0, memoryview(X_in))
-    buffer.set_arg(1, memoryview(data.reshape(-1, order="F")))
-    for i, res in enumerate(results):
-        buffer.set_res(i, memoryview(res.reshape(-1, order="F")))
+    call = NumpyCall(fun)
 
     def advance(X, starts, steps):
         count = starts.size
@@ -672,11 +666,8 @@ def _rk4_advance(model, plan, chunk_steps):
         h_pad = np.concatenate([steps, np.zeros(pad)])
         stage_times = np.concatenate([t_pad, t_pad + h_pad / 2, t_pad + h_pad])
         base = _stage_inputs(plan, model, stage_times)
-        X_in[:] = X
-        data[:] = np.vstack([t_pad, h_pad, base[:, :n], base[:, n:2 * n], base[:, 2 * n:]])
-        evaluate()
-        if buffer.ret() != 0:
-            raise RuntimeError(f"evaluation of {fun.name()} failed (code {buffer.ret()})")
+        results = call(np.reshape(X, (-1, 1)),
+                       np.vstack([t_pad, h_pad, base[:, :n], base[:, n:2 * n], base[:, 2 * n:]]))
         return tuple(res[:, :count].copy() for res in results)
 
     return advance, rate_record

@@ -1,0 +1,57 @@
+"""Evaluate a casadi.Function on preallocated numpy arrays.
+
+Converting large ``casadi.DM`` results to numpy goes element by element through
+Python lists (for the tuner's mapped node functions it cost more than the
+evaluation itself); ``Function.buffer`` lets the Function read and write numpy
+memory directly.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+class NumpyCall:
+    """``fun`` bound to column-major numpy arrays for its inputs and outputs.
+
+    Parameters
+    ----------
+    fun : casadi.Function
+        Inputs and outputs must be dense (``casadi.densify`` them when building).
+
+    Attributes
+    ----------
+    args, results : list of numpy.ndarray
+        One Fortran-ordered array per input / output, shaped like the Function's.
+        ``results`` are overwritten by the next call: copy what must be kept.
+    """
+
+    def __init__(self, fun: ca.Function):
+        for i in range(fun.n_in()):
+            if not fun.sparsity_in(i).is_dense():
+                raise ValueError(f"input {fun.name_in(i)!r} of {fun.name()} is not dense")
+        for i in range(fun.n_out()):
+            if not fun.sparsity_out(i).is_dense():
+                raise ValueError(f"output {fun.name_out(i)!r} of {fun.name()} is not dense")
+        self.fun = fun
+        self.args = [np.zeros((fun.size1_in(i), fun.size2_in(i)), order="F")
+                     for i in range(fun.n_in())]
+        self.results = [np.zeros((fun.size1_out(i), fun.size2_out(i)), order="F")
+                        for i in range(fun.n_out())]
+        self._buffer, self._evaluate = fun.buffer()
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, memoryview(a.reshape(-1, order="F")))
+        for i, r in enumerate(self.results):
+            self._buffer.set_res(i, memoryview(r.reshape(-1, order="F")))
+
+    def __call__(self, *values) -> list:
+        """Set the inputs that are given (None keeps the current value) and evaluate."""
+        for a, v in zip(self.args, values, strict=False):
+            if v is not None:
+                a[...] = v
+        self._evaluate()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"evaluation of {self.fun.name()} failed "
+                               f"(code {self._buffer.ret()})")
+        return self.results
