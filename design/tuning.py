@@ -68,11 +68,14 @@ class TuningResult(ResultIO):
         Which exponents belong to the compensator.
     open_loop_max_real : float [1/s]
     converged : bool
-        IPOPT reported success (or an acceptable level) and every constraint holds.
+        IPOPT reported success (or an acceptable level), every constraint holds, and
+        the returned weights are IPOPT's solution.
     feasible : bool
         Every constraint holds at the returned weights (true also when IPOPT stopped
         at its iteration limit: the margin of a stability-margin optimisation often
-        sits at a kink where eigenvalues meet, and IPOPT stalls there).
+        sits at a kink where eigenvalues meet, and IPOPT stalls there). When IPOPT
+        stops without success at an infeasible or worse iterate, the best feasible
+        point it evaluated is returned (the message says so).
     status : str
         IPOPT's return status.
     iterations : int
@@ -351,7 +354,20 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     z0 = np.log(np.concatenate([q0, r0] + ([[alpha]] if tune_gain else [])))
     nz = z0.size
 
+    best = {"margin": -np.inf, "z": None}  # best feasible point IPOPT evaluated
+
+    def feasible_at(summary):
+        # judged on the true maxima (the KS constraints are conservative)
+        return summary["others_max"] <= open_loop + other_tolerance + 1e-9 and (
+            sigma_min is None or summary["all_max"] <= -sigma_min + 1e-9)
+
+    def track(z):
+        summary = _summary(ev, z)  # exponents cached by the evaluator: no new monodromy
+        if feasible_at(summary) and summary["margin"] > best["margin"]:
+            best.update(margin=summary["margin"], z=np.array(z, dtype=float))
+
     def objective(z):
+        track(z)
         return [ev.aggregates(z)[0][0]]
 
     def objective_jac(z):
@@ -405,13 +421,19 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     stats = solver.stats()
     z_opt = np.asarray(sol["x"]).reshape(-1)
     after = _summary(ev, z_opt)
+    success = bool(stats.get("success", False))
+    note = ""
+    # Stopped early (iteration limit, stall at a kink of the max): the last iterate may
+    # be infeasible or worse than a point already evaluated; return the best feasible one.
+    if not (success and feasible_at(after)) and best["z"] is not None and (
+            not feasible_at(after) or best["margin"] > after["margin"]):
+        z_opt, after = best["z"], _summary(ev, best["z"])
+        note = "; returned the best feasible point evaluated (not IPOPT's last iterate)"
     g_final = np.asarray(constraints(z_opt))
-    # Judge feasibility on the true maxima (the KS constraints are conservative).
-    feasible = after["others_max"] <= open_loop + other_tolerance + 1e-9 and (
-        sigma_min is None or after["all_max"] <= -sigma_min + 1e-9)
-    converged = bool(stats.get("success", False)) and feasible
+    feasible = feasible_at(after)
+    converged = success and feasible and not note
     message = (f"IPOPT: {stats.get('return_status')} after {stats.get('iter_count')} "
-               f"iterations; margin {before['margin']:.4g} -> {after['margin']:.4g} 1/s")
+               f"iterations; margin {before['margin']:.4g} -> {after['margin']:.4g} 1/s{note}")
     if not feasible:
         message += ("; constraints NOT met: "
                     f"max Re of non-controller exponents {after['others_max']:.4g} 1/s "

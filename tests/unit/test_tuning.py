@@ -126,3 +126,22 @@ def test_controller_margin_matches_tune_start(problem):
     m0 = controller_margin(plant, T, 1.0, 0.0, rotor_speed=OMEGA)
     ref, _ = _controller_margin(_closed_loop(plant, T, np.ones(2), np.zeros(2)))
     np.testing.assert_allclose(m0, ref, rtol=1e-3)
+
+
+def test_early_stop_returns_a_feasible_point_no_worse_than_the_start(problem):
+    # From a feasible start, an IPOPT run cut short must not hand back an infeasible or
+    # worse iterate: the best feasible point evaluated (at least the start) is returned.
+    # Reference: the independent numeric closed loop (_closed_loop, monodromy method).
+    from design.tuning import evaluate_weights
+
+    plant, T = problem
+    assert evaluate_weights(plant, T, 1.0, 100.0, rotor_speed=OMEGA).feasible
+    for max_iter in (1, 2, 3):
+        res = tune(plant, T, rotor_speed=OMEGA, r0=100 * np.ones(2), tune_gain=True,
+                   max_iter=max_iter)
+        assert res.feasible, res.message
+        assert res.margin_after >= res.margin_before - 1e-12
+        margin, fl = _controller_margin(_closed_loop(plant, T, res.Q, res.R, res.alpha))
+        # tuner (RK4) and independent monodromy agree to ~1e-6 1/s (see above)
+        np.testing.assert_allclose(margin, res.margin_after, rtol=1e-3)
+        assert fl.exponents.real.max() <= max(res.open_loop_max_real + 1e-3 + 1e-6, -margin)
