@@ -25,11 +25,11 @@ Rotor symmetry in time: when, in addition, every non-blade state (fuselage, infl
 carries only multiples of N/rev, the state at ``t + T/N`` is the state at ``t`` with
 the blades relabelled (blade b takes the place of blade b + 1), and a model with
 identical blades, whose time dependence is only through the blade azimuths, gives the
-same relabelled rates (turn ``symmetric_sampling`` off for a model that is not). The physics is then evaluated at
-the first ``M/N`` samples only: blade 0's residual at ``t_j + b T/N`` is blade b's at
-``t_j``, the fuselage and inflow residuals repeat with period ``T/N``. This is exact
-(the same Galerkin equations, to round-off) and cuts the cost of every residual and
-Jacobian by N.
+same relabelled rates (turn ``symmetric_sampling`` off for a model that is not). The
+physics is then evaluated at the first ``M/N`` samples only: blade 0's residual at
+``t_j + b T/N`` is blade b's at ``t_j``, the fuselage and inflow residuals repeat with
+period ``T/N``. This is exact (the same Galerkin equations, to round-off) and cuts the
+cost of every residual and Jacobian by N.
 
 Graph structure (see shared/reference/casadi-notes.md): the per-sample physics is
 the model's own Function applied with ``map(M)``; the transforms around it are
@@ -369,7 +369,7 @@ class HarmonicBalance:
         r = ca.mtimes(D, c) - ca.mtimes(Gr, ca.vec(model.rhs_function.map(m_r)(X, U, T)))
         A, B, _, _ = model.jacobian_function.map(m_r)(X, U, T)  # (nx, nx m_r), (nx, nu m_r)
         nu = model.n_inputs
-        rows = [ca.mtimes(A[:, j * nx:(j + 1) * nx], ca.DM(P[j * nx:(j + 1) * nx, :]))
+        rows = [ca.mtimes(A[:, j * nx:(j + 1) * nx], _sparse_dm(P[j * nx:(j + 1) * nx, :]))
                 for j in range(m_r)]
         jac_c = D - ca.mtimes(Gr, ca.vertcat(*rows))
         jac_u = -ca.mtimes(Gr, ca.vertcat(*[B[:, j * nu:(j + 1) * nu] for j in range(m_r)]))

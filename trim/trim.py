@@ -532,7 +532,9 @@ def _result(problem, z, equations, scaled_max, converged, solver_info) -> TrimRe
     c, u, alpha = (np.asarray(v).reshape(-1) for v in f_c(z, flight_value))
     t = hb.sample_times
     X = hb.states(c, t)
-    Y = np.asarray(model.g.map(hb.n_samples)(X, np.tile(u[:, None], (1, t.size)), t[None, :]))
+    # outputs by the compiled code (the symbolic g in CasADi's VM costs ~10x more)
+    Y = np.asarray(model.output_function.map(hb.n_samples)(
+        X, np.tile(u[:, None], (1, t.size)), t[None, :]))
     y_mean = dict(zip(model.output_names, Y.mean(axis=1), strict=True))
     cfg = model.config
     rho = cfg.environment.density
