@@ -35,6 +35,7 @@ import tempfile
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -392,22 +393,26 @@ class DeferredFunction:
     ----------
     name : str
         Name of the Function ``build`` returns.
-    identity : str
+    identity : str or None
         Determines the Function completely: e.g. a digest of the serialized Functions
         it is derived from (:attr:`symrotor.model.SymbolicModel.definition_digest`)
         plus a tag of the recipe (change the tag when the recipe changes). The
-        compiler, flags and CasADi version are added to the key.
+        compiler, flags and CasADi version are added to the key. None when no such
+        identity is known: the Function is then built at once and keyed by its
+        generated source, as a plain Function is.
     build : callable
         ``build() -> casadi.Function`` named ``name``.
     """
 
     name: str
-    identity: str
-    build: object
+    identity: str | None
+    build: Callable[[], ca.Function]
 
     def __post_init__(self):
-        if not isinstance(self.identity, str) or not self.identity:
-            raise ValueError(f"identity must be a non-empty string, got {self.identity!r}")
+        if self.identity is not None and (not isinstance(self.identity, str)
+                                          or not self.identity):
+            raise ValueError(f"identity must be a non-empty string or None, got "
+                             f"{self.identity!r}")
         if not callable(self.build):
             raise ValueError("build must be callable: build() -> casadi.Function")
 
@@ -426,7 +431,7 @@ def compiled(fun, *, jit: bool = True) -> ca.Function:
     ----------
     fun : casadi.Function or DeferredFunction
         Any code-generatable Function (SX or MX; no Callbacks), or the recipe of one
-        (built only on a cache miss, keyed by its identity).
+        (built only on a cache miss, keyed by its identity when it has one).
     jit : bool
         False returns the Function unchanged (as does ``SYMROTOR_JIT=0``).
 
@@ -441,6 +446,8 @@ def compiled(fun, *, jit: bool = True) -> ca.Function:
     if not deferred and not isinstance(fun, ca.Function):
         raise TypeError(f"fun must be a casadi.Function or DeferredFunction, got "
                         f"{type(fun).__name__}")
+    if deferred and fun.identity is None:  # nothing cheaper than the source to key it by
+        fun, deferred = fun.function(), False
     if not jit or not jit_enabled():
         return fun.function() if deferred else fun
     compiler = _working_compiler()
@@ -456,11 +463,6 @@ def compiled(fun, *, jit: bool = True) -> ca.Function:
     source = _generate_source(fun)
     return _cached_library(fun.name(), _entry_key(source, compiler), compiler,
                            lambda: (fun, source), expected=fun)
-
-
-def compiled_deferred(name: str, identity: str, build, *, jit: bool = True) -> ca.Function:
-    """``compiled(DeferredFunction(name, identity, build))``: ``build`` runs only on a miss."""
-    return compiled(DeferredFunction(name, identity, build), jit=jit)
 
 
 def compiled_all(funs, *, jit: bool = True) -> list:

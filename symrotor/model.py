@@ -210,10 +210,9 @@ class SymbolicModel:
                                  [ca.jacobian(xdot, x), ca.jacobian(xdot, u),
                                   ca.jacobian(y, x), ca.jacobian(y, u)])
 
-        if self.definition_digest is None:
-            return compiled(build())
+        digest = self.definition_digest
         return compiled(DeferredFunction(
-            name, f"{_JACOBIAN_RECIPE}:{self.definition_digest}", build))
+            name, None if digest is None else f"{_JACOBIAN_RECIPE}:{digest}", build))
 
     @cached_property
     def definition_digest(self) -> str | None:

@@ -369,12 +369,12 @@ def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Functi
     return flat_function(_rates_label(model, output_names), [x, u, t], outputs)
 
 
-def _rates_to_compile(model: SymbolicModel, output_names: tuple):
-    """:func:`_fast_model_function`, deferred (keyed by the model's digest) when possible:
-    a warm cache then loads it without forming the flat graph."""
-    if model.definition_digest is None:
-        return _fast_model_function(model, output_names)
-    identity = f"{_RATES_RECIPE}:{'|'.join(output_names)}:{model.definition_digest}"
+def _rates_to_compile(model: SymbolicModel, output_names: tuple) -> DeferredFunction:
+    """:func:`_fast_model_function`, deferred and keyed by the model's digest: a warm
+    cache then loads it without forming the flat graph."""
+    digest = model.definition_digest
+    identity = None if digest is None else (
+        f"{_RATES_RECIPE}:{'|'.join(output_names)}:{digest}")
     return DeferredFunction(_rates_label(model, output_names), identity,
                             lambda: _fast_model_function(model, output_names))
 

@@ -222,6 +222,10 @@ def test_compiled_all_builds_at_once_and_matches_compiled(cache):
             np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-14)
 
 
+def _deferred(name, identity, build):
+    return cmp.compiled(cmp.DeferredFunction(name, identity, build))
+
+
 def test_compiled_deferred_builds_only_on_a_miss(cache):
     calls = []
 
@@ -229,13 +233,13 @@ def test_compiled_deferred_builds_only_on_a_miss(cache):
         calls.append(1)
         return _make_function("deferred_fn")
 
-    first = cmp.compiled_deferred("deferred_fn", "recipe-a:1", build)
+    first = _deferred("deferred_fn", "recipe-a:1", build)
     assert first.is_a("External") and len(calls) == 1
-    second = cmp.compiled_deferred("deferred_fn", "recipe-a:1", build)
+    second = _deferred("deferred_fn", "recipe-a:1", build)
     assert second.is_a("External") and len(calls) == 1  # hit: nothing built
     assert (cache_info().misses, cache_info().hits) == (1, 1)
     # a new identity is a new entry; values equal the uncompiled function's
-    third = cmp.compiled_deferred("deferred_fn", "recipe-b:1", build)
+    third = _deferred("deferred_fn", "recipe-b:1", build)
     assert len(calls) == 2 and len(list(cache.glob("deferred_fn-*.so"))) == 2
     ref = _make_function("deferred_fn")
     for mine, exact in zip(third([0.1, 0.2, 0.3, 0.4], 1.3), ref([0.1, 0.2, 0.3, 0.4], 1.3),
@@ -243,11 +247,24 @@ def test_compiled_deferred_builds_only_on_a_miss(cache):
         np.testing.assert_allclose(np.asarray(mine), np.asarray(exact), rtol=1e-14, atol=1e-15)
 
 
+def test_compiled_deferred_without_identity_is_keyed_by_its_source(cache):
+    # identity None: built at once, same cache entry as compiling the Function itself
+    calls = []
+
+    def build():
+        calls.append(1)
+        return _make_function("no_identity_fn")
+
+    first = _deferred("no_identity_fn", None, build)
+    second = compiled(_make_function("no_identity_fn"))
+    assert first.is_a("External") and second.is_a("External") and len(calls) == 1
+    assert (cache_info().misses, cache_info().hits) == (1, 1)
+
+
 def test_compiled_deferred_checks_its_arguments(cache, monkeypatch):
     with pytest.raises(ValueError, match="identity"):
-        cmp.compiled_deferred("x", "", lambda: _make_function("x"))
+        _deferred("x", "", lambda: _make_function("x"))
     with pytest.raises(ValueError, match="named 'other'"):
-        cmp.compiled_deferred("other", "id:1", lambda: _make_function("not_other"))
+        _deferred("other", "id:1", lambda: _make_function("not_other"))
     monkeypatch.setenv("SYMROTOR_JIT", "0")
-    assert not cmp.compiled_deferred("plain", "id:2", lambda: _make_function("plain")).is_a(
-        "External")
+    assert not _deferred("plain", "id:2", lambda: _make_function("plain")).is_a("External")
