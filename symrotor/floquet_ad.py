@@ -171,20 +171,18 @@ class ParametricMonodromy:
             call.args[0][...] = self._nodes[None, :]
             call.args[2][...] = self._node_data
 
-    def _node_args(self, p: np.ndarray):
-        return None, p[:, None]  # times and data are set once; p is broadcast to the nodes
-
     def _param_nodes(self, p: np.ndarray) -> np.ndarray:
         """A_param at the nodes, (n_steps, 3, n, n)."""
         m, n = self._nodes.size, self.n
         # column k of the mapped output is vec(A) at node k (column-major: (r, c) at r + n c)
-        a = self._value_nodes(*self._node_args(p))[0].T.reshape(m, n, n)
+        # times and data were set once; p is broadcast to every node
+        a = self._value_nodes(None, p[:, None])[0].T.reshape(m, n, n)
         return a.transpose(0, 2, 1).reshape(self.n_steps, 3, n, n)
 
     def _param_jacobian_nodes(self, p: np.ndarray) -> np.ndarray:
         """d A_param[R, C] / dp at the nodes, (n_steps, 3, n_p, |R|, |C|)."""
         m, nr, nc = self._nodes.size, self._rows.size, self._cols.size
-        da = self._jac_nodes(*self._node_args(p))[0]  # (nr nc, n_p m)
+        da = self._jac_nodes(None, p[:, None])[0]  # (nr nc, n_p m)
         da = da.reshape(nc, nr, m, self.n_p).transpose(2, 3, 1, 0)  # vec is column-major
         return da.reshape(self.n_steps, 3, self.n_p, nr, nc)
 

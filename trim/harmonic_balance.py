@@ -326,14 +326,20 @@ class HarmonicBalance:
         -------
         casadi.MX, shape (n_coefficients, 1) [state units / s]
         """
-        nx = self.model.n_states
+        args = self._physics_arguments(coefficients, inputs)
+        return self._galerkin(coefficients, self.model.f.map(args[0].size2())(*args))
+
+    def _physics_arguments(self, coefficients, inputs):
+        """(X, U, T): states, inputs and times at :attr:`physics_sample_times` (MX/DM)."""
         t = self.physics_sample_times
         P = _sparse_dm(self.state_matrix(t))
-        X = ca.reshape(ca.mtimes(P, coefficients), nx, t.size)
-        U = ca.repmat(inputs, 1, t.size)
-        F = self.model.f.map(t.size)(X, U, ca.DM(t).T)
+        X = ca.reshape(ca.mtimes(P, coefficients), self.model.n_states, t.size)
+        return X, ca.repmat(inputs, 1, t.size), ca.DM(t).T
+
+    def _galerkin(self, coefficients, rates):
+        """Galerkin equations from the model rates at the physics samples (nx x M/N or M)."""
         return (ca.mtimes(_sparse_dm(self.derivative_matrix), coefficients)
-                - ca.mtimes(_sparse_dm(self.physics_projection_matrix), ca.vec(F)))
+                - ca.mtimes(_sparse_dm(self.physics_projection_matrix), ca.vec(rates)))
 
     @cached_property
     def residual_function(self) -> ca.Function:
@@ -357,18 +363,15 @@ class HarmonicBalance:
         model = self.model
         if model.rhs_function.class_name() != "External":
             return self.residual_function
-        nx, t = model.n_states, self.physics_sample_times
+        nx, nu, t = model.n_states, model.n_inputs, self.physics_sample_times
         m_r = t.size
         P = self.state_matrix(t)
         D, Gr = _sparse_dm(self.derivative_matrix), _sparse_dm(self.physics_projection_matrix)
         c = ca.MX.sym("c", self.n_coefficients)
-        u = ca.MX.sym("u", model.n_inputs)
-        X = ca.reshape(ca.mtimes(_sparse_dm(P), c), nx, m_r)
-        U = ca.repmat(u, 1, m_r)
-        T = ca.DM(t).T
-        r = ca.mtimes(D, c) - ca.mtimes(Gr, ca.vec(model.rhs_function.map(m_r)(X, U, T)))
-        A, B, _, _ = model.jacobian_function.map(m_r)(X, U, T)  # (nx, nx m_r), (nx, nu m_r)
-        nu = model.n_inputs
+        u = ca.MX.sym("u", nu)
+        args = self._physics_arguments(c, u)
+        r = self._galerkin(c, model.rhs_function.map(m_r)(*args))
+        A, B, _, _ = model.jacobian_function.map(m_r)(*args)  # (nx, nx m_r), (nx, nu m_r)
         rows = [ca.mtimes(A[:, j * nx:(j + 1) * nx], _sparse_dm(P[j * nx:(j + 1) * nx, :]))
                 for j in range(m_r)]
         jac_c = D - ca.mtimes(Gr, ca.vertcat(*rows))
