@@ -200,6 +200,36 @@ class ParametricMonodromy:
             # few rows is 10x slower).
             self._jac_all = scipy.sparse.csr_matrix(
                 da.reshape(nrc, m, self.n_q).transpose(1, 0, 2).reshape(m * nrc, self.n_q))
+        self._factor = self._left_factor()
+
+    def _left_factor(self) -> np.ndarray | None:
+        """M (nodes, n_q / |R|, |C|) if A_param[R, C](t, q) = L M(t) + const, else None.
+
+        L = reshape(q, |R|, n_q / |R|) column-major: q is vec of a time-independent
+        left factor (an HHC gain K(Q, R) times the demodulation and output matrices
+        M(t)). Then u^T (dA/dq) x at a node is vec(u[R] (M x[C])^T): the adjoint
+        contracts through M (|R| + |C| products per entry of L) instead of through the
+        stored dA/dq (|R| |C| per entry). Detected exactly on the stored dA/dq: every
+        nonzero d A[r, c] / d L[r', l] has r' = r and the value M[l, c] of row r = 0.
+        """
+        jac, nr, nc = self._jac_all, self._rows.size, self._cols.size
+        if jac is None or self.n_q % nr:
+            return None
+        n_l, m = self.n_q // nr, self._nodes.size
+        coo = jac.tocoo()
+        node, rc = np.divmod(coo.row, nr * nc)
+        c, r = np.divmod(rc, nr)
+        l, r_q = np.divmod(coo.col, nr)
+        if np.any(r_q != r):
+            return None
+        factor = np.zeros((m, n_l, nc))
+        first = r == 0
+        factor[node[first], l[first], c[first]] = coo.data[first]
+        # every row r repeats row 0's coefficients, with round-off of the AD at most
+        same = np.abs(coo.data - factor[node, l, c]) <= 1e-13 * np.abs(coo.data).max()
+        if not (np.all(same) and coo.nnz == nr * np.count_nonzero(factor)):
+            return None
+        return factor.reshape(self.n_steps, 3, n_l, nc)
 
     def _vjp_nodes(self, q: np.ndarray, seeds: np.ndarray) -> np.ndarray:
         """sum over nodes of (d vec A_param[R, C] / dq)^T seeds_node: (n_q, k).
@@ -395,7 +425,7 @@ class ParametricMonodromy:
         mask = np.ones(self.n, bool) if select is None else np.asarray(
             select(eta, right), dtype=bool)
         grads = np.full((self.n, self.n_p), np.nan, dtype=complex)
-        idx = np.flatnonzero(mask)
+        idx, partner = _conjugate_pairs(mu, right, mask)
         if idx.size:
             if self._rows.size == 0:
                 grads[idx] = 0.0
@@ -409,6 +439,9 @@ class ParametricMonodromy:
                 safe = np.where(np.abs(mu[idx]) < np.finfo(float).tiny,
                                 np.finfo(float).tiny, mu[idx])
                 grads[idx] = dmu / (safe[:, None] * self.period)
+        # the conjugate member of a pair (same real matrix, real p): the conjugate gradient
+        grads[partner[:, 1]] = grads[partner[:, 0]].conj()
+        grads[~mask] = np.nan  # a member marched for its selected conjugate only
         return FloquetSensitivity(exponents=eta, gradients=grads, multipliers=mu,
                                   vectors=right, period=self.period,
                                   parameters=np.asarray(p, float), n_steps=self.n_steps)
@@ -416,41 +449,65 @@ class ParametricMonodromy:
     def _adjoint_products(self, A, P, x0, u_end, q) -> np.ndarray:
         """sum_k u_{k+1}^T (dP_k/dq) x_k for every column pair of x0, u_end: (s, n_q)."""
         N, s = self.n_steps, x0.shape[1]
-        # Forward and backward marches (real arithmetic on [Re | Im] side by side).
+        # Forward march of the columns x, backward march of the rows u^T (so that the
+        # adjoint stages below are contiguous row-times-matrix products, not products
+        # with transposed views), real arithmetic on [Re | Im] stacked.
         X = np.empty((N + 1, self.n, 2 * s))
         X[0] = np.hstack([x0.real, x0.imag])
         for k in range(N):
             np.matmul(P[k], X[k], out=X[k + 1])
-        U = np.empty((N + 1, self.n, 2 * s))
-        U[N] = np.hstack([u_end.real, u_end.imag])
+        U = np.empty((N + 1, 2 * s, self.n))
+        U[N] = np.vstack([u_end.real.T, u_end.imag.T])
         for k in range(N - 1, -1, -1):
-            np.matmul(P[k].T, U[k + 1], out=U[k])
+            np.matmul(U[k + 1], P[k], out=U[k])
         x, u = X[:N], U[1:]
-        # The RK4 step's stages (forward) and their adjoints (backward) at every step,
-        # all real (numpy's real-complex and strided matmuls do not use BLAS).
+        # The RK4 step's stages (forward) and their adjoints (backward) at every step.
         h = self._h
-        A0, Am = A[:, 0], A[:, 1]
-        At = np.ascontiguousarray(A.transpose(0, 1, 3, 2))
+        A0, Am, A1 = A[:, 0], A[:, 1], A[:, 2]
         s2 = x + (h / 2) * (A0 @ x)
         s3 = x + (h / 2) * (Am @ s2)
         s4 = x + h * (Am @ s3)
         bar4 = (h / 6) * u
-        bar3 = (h / 3) * u + h * (At[:, 2] @ bar4)
-        bar2 = (h / 3) * u + (h / 2) * (At[:, 1] @ bar3)
-        bar1 = (h / 6) * u + (h / 2) * (At[:, 1] @ bar2)
+        bar3 = (h / 3) * u + h * (bar4 @ A1)
+        bar2 = (h / 3) * u + (h / 2) * (bar3 @ Am)
+        bar1 = (h / 6) * u + (h / 2) * (bar2 @ Am)
         # u^T dP x = bar1^T dA_0 x + bar2^T dA_m s2 + bar3^T dA_m s3 + bar4^T dA_1 s4,
-        # dA/dq nonzero only on the block rows R x columns C: the seeds of the nodes
-        # are the outer products v[C] b[R]^T (vec column-major: c |R| + r), complex.
+        # dA/dq nonzero only on the block rows R x columns C.
+        pairs = ((bar1, x, 0), (bar2, s2, 1), (bar3, s3, 1), (bar4, s4, 2))
         rows, cols = self._rows, self._cols
+        if self._factor is not None:
+            return self._factored_products(pairs, s)
 
         def part(a, index):
             return a[:, index, :s] + 1j * a[:, index, s:]
 
-        seeds = np.empty((N, 3, cols.size, rows.size, s), dtype=complex)
-        for b, v, node in ((bar1, x, 0), (bar2, s2, 1), (bar4, s4, 2)):
-            np.multiply(part(v, cols)[:, :, None], part(b, rows)[:, None], out=seeds[:, node])
-        seeds[:, 1] += part(s3, cols)[:, :, None] * part(bar3, rows)[:, None]
+        def part_rows(a, index):
+            return (a[:, :s, index] + 1j * a[:, s:, index]).transpose(0, 2, 1)
+
+        # the seeds of the nodes are the outer products v[C] b[R]^T (vec column-major:
+        # c |R| + r), complex
+        seeds = np.zeros((N, 3, cols.size, rows.size, s), dtype=complex)
+        for b, v, node in pairs:
+            seeds[:, node] += part(v, cols)[:, :, None] * part_rows(b, rows)[:, None]
         return self._vjp_nodes(q, seeds.reshape(3 * N, cols.size * rows.size, s)).T
+
+    def _factored_products(self, pairs, s: int) -> np.ndarray:
+        """The adjoint's contraction for A_param[R, C] = L M(t) (see _left_factor).
+
+        d/dL of sum_nodes b^T L M v = sum_nodes b[R] (M v[C])^T, for the (b rows
+        (N, 2s, n), v columns (N, n, 2s), stage) pairs; returns (s, n_q), vec L
+        column-major.
+        """
+        rows, cols = self._rows, self._cols
+        b_all, mv_all = [], []
+        for b, v, node in pairs:
+            mv = self._factor[:, node] @ v[:, cols, :]  # (N, n_l, 2s), real
+            b_all.append(b[:, :s, rows] + 1j * b[:, s:, rows])  # (N, s, |R|)
+            mv_all.append(mv[:, :, :s] + 1j * mv[:, :, s:])  # (N, n_l, s)
+        b_all = np.concatenate(b_all).transpose(1, 2, 0)  # (s, |R|, 4N)
+        mv_all = np.concatenate(mv_all).transpose(2, 0, 1)  # (s, 4N, n_l)
+        grad = np.ascontiguousarray(b_all) @ np.ascontiguousarray(mv_all)  # (s, |R|, n_l)
+        return grad.transpose(0, 2, 1).reshape(s, self.n_q)
 
     def sensitivity(self, p) -> FloquetSensitivity:
         """Exponents and their exact gradients at parameters p."""
@@ -541,6 +598,25 @@ class SampledMonodromy(ParametricMonodromy):
     def sensitivity(self, p=None) -> FloquetSensitivity:
         """Exponents and their exact gradients at the nominal parameters."""
         return super().sensitivity(self._nominal if p is None else p)
+
+
+def _conjugate_pairs(mu: np.ndarray, vectors: np.ndarray, mask: np.ndarray):
+    """(indices to march, (k, 2) array of [computed, conjugate] indices) for ``mask``.
+
+    LAPACK returns the eigenpairs of a real matrix as exact conjugates: for a selected
+    exponent whose exact conjugate (value and eigenvector) is the Im > 0 member of a
+    pair, the gradient is the conjugate of that member's, so only one member is
+    marched. Anything not an exact conjugate is marched itself.
+    """
+    march = mask.copy()
+    pairs = []
+    for i in np.flatnonzero(mask & (mu.imag < 0)):
+        same = np.flatnonzero(mu == mu[i].conj())
+        if same.size and np.array_equal(vectors[:, same[0]], vectors[:, i].conj()):
+            j = same[0]
+            march[i], march[j] = False, True
+            pairs.append((j, i))
+    return np.flatnonzero(march), np.array(pairs, dtype=int).reshape(-1, 2)
 
 
 def _ordered_sensitivity_product(P: np.ndarray, Q: np.ndarray):

@@ -145,3 +145,48 @@ def test_adjoint_nonlinear_parameters():
     p0 = [np.log(1.2), 0.3]
     forward, adjoint = mono.sensitivity(p0), mono.adjoint_sensitivity(p0)
     np.testing.assert_allclose(adjoint.gradients, forward.gradients, rtol=0, atol=1e-11)
+
+
+def _left_factor_system():
+    # Rows 2, 3 of A_param are L M(t) with L = reshape(p, 2, 2) column-major (the
+    # structure of an HHC gain times its demodulation and output matrices), coupled to
+    # a damped plant block; complex exponents, so conjugate pairs occur.
+    def a_fixed(t):
+        return np.array([[-0.3, 1.0, 0.5, 0.0], [-4.0, -0.2, 0.0, 0.7],
+                         [0.0, 0.0, -0.5, 0.0], [0.0, 0.0, 0.0, -0.4]])
+
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", 4)
+    L = ca.reshape(p, 2, 2)
+    M = ca.vertcat(ca.horzcat(ca.cos(t), 0.3, 0.1, 0), ca.horzcat(0.2, ca.sin(t), 0, -0.2))
+    a_param = ca.Function("ap", [t, p], [ca.vertcat(ca.SX.zeros(2, 4), L @ M)])
+    return ParametricMonodromy(a_fixed, a_param, 2 * np.pi, n_steps=300)
+
+
+def test_adjoint_left_factor_path_equals_forward_and_stored_jacobian():
+    # Three computations of the same derivative of the same RK4 product: forward
+    # sensitivities, the adjoint contracted through the left factor M(t), and the
+    # adjoint contracted through the stored sparse dA/dp; all exact, so they agree to
+    # round-off.
+    mono = _left_factor_system()
+    assert mono._factor is not None  # the structure is detected
+    p = np.array([-0.4, 0.3, -0.2, -0.5])
+    forward, factored = mono.sensitivity(p), mono.adjoint_sensitivity(p)
+    assert np.any(np.abs(forward.exponents.imag) > 1e-3)  # conjugate pairs are exercised
+    mono._factor = None
+    stored = mono.adjoint_sensitivity(p)
+    scale = np.abs(forward.gradients).max()
+    np.testing.assert_allclose(factored.gradients, forward.gradients, rtol=0, atol=1e-11 * scale)
+    np.testing.assert_allclose(stored.gradients, forward.gradients, rtol=0, atol=1e-11 * scale)
+
+
+def test_adjoint_selected_conjugate_member_alone():
+    # Only the Im < 0 member of a pair selected: its gradient is the conjugate of the
+    # marched member's, equal to the forward one; the unselected member stays NaN.
+    mono = _left_factor_system()
+    p = np.array([-0.4, 0.3, -0.2, -0.5])
+    forward = mono.sensitivity(p)
+    (i,) = np.flatnonzero(forward.exponents.imag < -1e-3)[:1]
+    sens = mono.adjoint_sensitivity(p, lambda eta, vectors: np.arange(eta.size) == i)
+    np.testing.assert_allclose(sens.gradients[i], forward.gradients[i], rtol=0,
+                               atol=1e-11 * np.abs(forward.gradients).max())
+    assert np.all(np.isnan(np.delete(sens.gradients, i, axis=0)))
