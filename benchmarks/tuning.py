@@ -99,7 +99,7 @@ def main(argv=None):
 
     # The tuner's rows: the controller exponents (a pair once) and the largest others.
     (n_other,) = [o for _, o in ev.row_counts(z)]
-    select = ev._selector(case)
+    select = ev._selector(0)
     t_adj, sens = best_cpu(lambda: mono.adjoint_sensitivity(z, select))
     t_fwd, sens_fwd = best_cpu(lambda: mono.sensitivity(z))
     mask = ev.controller_mask(sens, case)

@@ -19,7 +19,9 @@ meet at the maximum are separate smooth rows (a smoothed maximum stalls there).
 over one or several plants (flight conditions) with one set of weights and the
 T-matrix of a nominal condition, optionally with perturbed T-matrices for robustness.
 Controller exponents are those whose eigenvector has more than half of its weight in
-the compensator states (as in the study). The weights enter K only through their
+the compensator states (as in the study); within one IPOPT solve (a round) their
+number is frozen, and rounds repeat until the classification stops changing. The
+weights enter K only through their
 ratios, so the problem has a flat direction: the first output weight is held at its
 starting value to remove it.
 
@@ -70,8 +72,9 @@ class TuningResult(ResultIO):
         Which exponents belong to the compensator.
     open_loop_max_real : float [1/s]
     converged : bool
-        IPOPT reported success (or an acceptable level), every constraint holds, and
-        the returned weights are IPOPT's solution.
+        The last round's IPOPT status is Solve_Succeeded or Solved_To_Acceptable_Level
+        (``status``), the controller classification did not change in that round,
+        every constraint holds, and the returned weights are IPOPT's solution.
     feasible : bool
         Every constraint holds at the returned weights (true also when IPOPT stopped
         at its iteration limit: the margin of a stability-margin optimisation often
@@ -79,8 +82,9 @@ class TuningResult(ResultIO):
         stops without success at an infeasible or worse iterate, the best feasible
         point it evaluated is returned (the message says so).
     status : str
-        IPOPT's return status.
+        IPOPT's return status of the last round (every round's in ``message``).
     iterations : int
+        IPOPT iterations over all rounds.
     wall_time : float [s]
     message : str
     """
@@ -245,22 +249,41 @@ class ClosedLoopEvaluator:
         self.rho_constraint = 10.0 * rho
         self._z = None
         self.n_evaluations = 0
+        self._frozen = None
+
+    @property
+    def frozen(self):
+        """Per case, the number of controller exponents held for a round of :func:`tune`
+        (the rows' exponents are then the ones with the largest compensator shares), or
+        None: the participation threshold decides, as in the study."""
+        return self._frozen
+
+    @frozen.setter
+    def frozen(self, counts):
+        self._frozen = None if counts is None else tuple(int(c) for c in counts)
+        self._z = None  # the selection of the gradients changes with it
+
+    def controller_counts(self, z) -> tuple[int, ...]:
+        """Per case, the number of controller exponents at z (the study's definition)."""
+        return tuple(int(np.sum(self.controller_mask(sens, case)))
+                     for sens, case in zip(self.at(z), self.cases, strict=True))
 
     def at(self, z):
         z = np.asarray(z, dtype=float).reshape(-1)
         if self._z is None or not np.array_equal(z, self._z):
-            self._sens = [c.monodromy.adjoint_sensitivity(z, self._selector(c))
-                          for c in self.cases]
+            self._sens = [c.monodromy.adjoint_sensitivity(z, self._selector(k))
+                          for k, c in enumerate(self.cases)]
             self._z = z.copy()
             self.n_evaluations += 1
         return self._sens
 
-    def _selector(self, case: ClosedLoopCase):
-        """The exponents whose gradients the rows and aggregates need (see the class)."""
+    def _selector(self, k: int):
+        """The exponents whose gradients the rows and aggregates of case k need (see the
+        class)."""
         near = KS_CUTOFF / self.rho_constraint
 
         def select(exponents, vectors):
-            ctrl = self._mask(vectors, case)
+            ctrl = self._row_mask(vectors, k)
             re = exponents.real
             wanted = ctrl | (re >= re.max() - near)
             others = np.flatnonzero(~ctrl)
@@ -278,6 +301,18 @@ class ClosedLoopEvaluator:
         mask = share > self.threshold
         if not mask.any():
             mask[np.argsort(-share)[: case.n_ctrl]] = True
+        return mask
+
+    def _row_mask(self, vectors, k: int) -> np.ndarray:
+        """The controller exponents of the rows: as the study (see controller_mask), or
+        with a frozen count the ones with the largest compensator shares, which keeps
+        the rows continuous where a share crosses the threshold."""
+        case = self.cases[k]
+        if self._frozen is None:
+            return self._mask(vectors, case)
+        share = participation_factors(vectors, range(case.n_plant, case.n_plant + case.n_ctrl))
+        mask = np.zeros(share.size, bool)
+        mask[np.argsort(-share, kind="stable")[: self._frozen[k]]] = True
         return mask
 
     def controller_mask(self, sens: FloquetSensitivity, case: ClosedLoopCase) -> np.ndarray:
@@ -300,8 +335,8 @@ class ClosedLoopEvaluator:
         (controller values, their gradients (rows, nz), other values, gradients)
         """
         out = ([], [], [], [])
-        for sens, case, (n_c, n_o) in zip(self.at(z), self.cases, counts, strict=True):
-            mask = self.controller_mask(sens, case)
+        for k, (sens, (n_c, n_o)) in enumerate(zip(self.at(z), counts, strict=True)):
+            mask = self._row_mask(sens.vectors, k)
             upper = sens.exponents.imag >= 0.0
             for pick, n, (vals, grads) in ((mask, n_c, out[:2]), (~mask, n_o, out[2:])):
                 idx = np.flatnonzero(pick & upper)
@@ -316,11 +351,42 @@ class ClosedLoopEvaluator:
         return tuple(np.concatenate(a) if a else np.zeros((0,) if k % 2 == 0 else (0, len(z)))
                      for k, a in enumerate(out))
 
+    def separation_rows(self, z, separation: float) -> tuple[np.ndarray, np.ndarray]:
+        """separation - |eta_i - eta_j| [1/s] for the distinct pairs of the rows'
+        controller exponents, with gradients (rows, nz), sorted in decreasing order.
+
+        A conjugate pair counts once; its own distance is 2 |Im eta|. Sorted values are
+        continuous in z (as the epigraph rows). Keeping the controller exponents apart
+        keeps them simple, where their real parts are smooth (see :func:`tune`).
+        """
+        vals, grads = [], []
+        for k, sens in enumerate(self.at(z)):
+            mask = self._row_mask(sens.vectors, k)
+            reps = np.flatnonzero(mask & (sens.exponents.imag >= 0.0))
+            eta, d_eta = sens.exponents, sens.gradients
+            terms = []
+            for a, i in enumerate(reps):
+                if eta[i].imag > 0:
+                    terms.append((eta[i], d_eta[i], eta[i].conj(), d_eta[i].conj()))
+                for j in reps[a + 1:]:
+                    terms.append((eta[i], d_eta[i], eta[j], d_eta[j]))
+                    if eta[i].imag > 0 and eta[j].imag > 0:
+                        terms.append((eta[i], d_eta[i], eta[j].conj(), d_eta[j].conj()))
+            for e1, g1, e2, g2 in terms:
+                diff = e1 - e2
+                dist = max(abs(diff), np.finfo(float).tiny)
+                vals.append(separation - dist)
+                grads.append(-np.real(diff.conj() * (g1 - g2)) / dist)
+        if not vals:
+            return np.zeros(0), np.zeros((0, len(z)))
+        order = np.argsort(-np.asarray(vals), kind="stable")
+        return np.asarray(vals)[order], np.vstack(grads)[order]
+
     def row_counts(self, z) -> list[tuple[int, int]]:
         """Per case (controller exponents, at most OTHER_ROWS others) at z, a pair once."""
         counts = []
-        for sens, case in zip(self.at(z), self.cases, strict=True):
-            mask = self.controller_mask(sens, case)
+        for k, sens in enumerate(self.at(z)):
+            mask = self._row_mask(sens.vectors, k)
             upper = sens.exponents.imag >= 0.0
             counts.append((max(1, int(np.sum(mask & upper))),
                            min(OTHER_ROWS, int(np.sum(~mask & upper)))))
@@ -393,6 +459,8 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
          log_bounds: tuple[float, float] = (-9.2, 9.2), rho: float = 200.0,
          participation_threshold: float = 0.5, t_matrix_errors: Sequence[np.ndarray] = (),
          ibc_bound: float | None = None, baseline_harmonics=None, max_iter: int = 40,
+         max_rounds: int = 10, separation: float | None = None,
+         log_radius: float | None = None,
          n_steps: int | None = None, labels: Sequence[str] = (), verbose: bool = False,
          tune_gain: bool = False, raise_on_failure: bool = False) -> TuningResult:
     """Optimise diagonal Q and R for the closed-loop stability margin.
@@ -437,7 +505,22 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         Bound on the magnitude of each steady IBC harmonic; needs ``baseline_harmonics``
         (the open-loop output harmonics y_0, shape (2n,)).
     max_iter : int
-        IPOPT iterations.
+        IPOPT iterations, in total over the rounds.
+    max_rounds : int
+        IPOPT solves at most. Each round freezes the controller classification of its
+        starting point (the rows' exponents are that many with the largest
+        compensator shares, so no share crossing the threshold makes a row jump inside
+        a solve); the next round starts from the solution, until a round ends with
+        IPOPT's success (Solve_Succeeded or Solved_To_Acceptable_Level) and the
+        study's classification at its solution equals the frozen one.
+    separation : float [1/s], optional
+        If given, also keep every two controller exponents (a conjugate pair
+        included) at least this far apart, so that they stay simple eigenvalues where
+        their real parts are smooth: the supremum of a spectral abscissa typically sits
+        where exponents coalesce (a defective eigenvalue), where no KKT point exists.
+    log_radius : float, optional
+        If given, bound each free ln(weight) to within this of its start (a trust
+        box; the problem solved is then the boxed one).
 
     Returns
     -------
@@ -495,10 +578,20 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     # exponents meet instead of a (smoothed) maximum that stalls there; the other
     # exponents' largest real parts get one row each, below the open loop's (and
     # -sigma_min). sigma_min on the controller exponents is the bound s >= sigma_min.
-    counts = ev.row_counts(z0)
-    n_c, n_o = sum(c for c, _ in counts), sum(o for _, o in counts)
     bound_o = open_loop + other_tolerance if sigma_min is None else min(
         open_loop + other_tolerance, -sigma_min)
+    before = _summary(ev, z0)
+    lbx = np.append(np.full(nz, float(log_bounds[0])),
+                    -np.inf if sigma_min is None else sigma_min)
+    ubx = np.append(np.full(nz, float(log_bounds[1])), np.inf)
+    # K depends on Q and R only through their ratio (K(cQ, cR) = K(Q, R)): fix the first
+    # output weight to remove that flat direction, which otherwise stalls the solver.
+    lbx[0] = ubx[0] = z0[0]
+    if log_radius is not None:  # a box around the start in each ln(weight)
+        lbx[1:nz] = np.maximum(lbx[1:nz], z0[1:] - log_radius)
+        ubx[1:nz] = np.minimum(ubx[1:nz], z0[1:] + log_radius)
+    if tune_gain:  # the RK4 step is sized for the starting loop: keep alpha within 20x
+        lbx[nz - 1], ubx[nz - 1] = np.log(alpha) - np.log(20.0), np.log(alpha) + np.log(20.0)
 
     def objective(x):
         track(x[:nz])
@@ -509,59 +602,84 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         g[0, nz] = -1.0
         return g
 
-    def constraints(x):
-        vc, _, vo, _ = ev.rows(x[:nz], counts)
-        return np.concatenate([vc + x[nz], vo - bound_o])
+    def solve_round(z_start, budget):
+        """One IPOPT solve with the controller classification of z_start frozen."""
+        counts = ev.row_counts(z_start)
+        n_c, n_o = sum(c for c, _ in counts), sum(o for _, o in counts)
+        n_s = ev.separation_rows(z_start, separation)[0].size if separation else 0
 
-    def constraints_jac(x):
-        _, gc, _, go = ev.rows(x[:nz], counts)
-        return np.vstack([np.hstack([gc, np.ones((n_c, 1))]),
-                          np.hstack([go, np.zeros((n_o, 1))])])
+        def separation_part(z):
+            if not n_s:
+                return np.zeros(0), np.zeros((0, nz))
+            vs, gs = ev.separation_rows(z, separation)
+            pad = n_s - vs.size  # fewer pairs than at the start: inactive constant rows
+            return (np.concatenate([vs, np.full(max(pad, 0), INACTIVE_ROW)])[:n_s],
+                    np.vstack([gs, np.zeros((max(pad, 0), nz))])[:n_s])
 
-    f_cb = _Callback("tune_f", nz + 1, 1, objective, objective_jac)
-    g_cb = _Callback("tune_g", nz + 1, n_c + n_o, constraints, constraints_jac)
-    xs = ca.MX.sym("x", nz + 1)
-    nlp = {"x": xs, "f": f_cb(xs), "g": g_cb(xs)}
-    opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
-            "ipopt.print_level": 5 if verbose else 0, "print_time": False,
-            "ipopt.sb": "yes",  # no banner on stdout
-            "ipopt.tol": 1e-6,
-            # The controller set (participation > threshold) can change between
-            # iterates, a jump in the rows: accept a stationary iterate at 1e-3.
-            "ipopt.acceptable_tol": 1e-3, "ipopt.acceptable_iter": 5,
-            "ipopt.acceptable_obj_change_tol": 1e-5}
-    solver = ca.nlpsol("tune", "ipopt", nlp, opts)
-    before = _summary(ev, z0)
+        def constraints(x):
+            vc, _, vo, _ = ev.rows(x[:nz], counts)
+            return np.concatenate([vc + x[nz], vo - bound_o, separation_part(x[:nz])[0]])
+
+        def constraints_jac(x):
+            _, gc, _, go = ev.rows(x[:nz], counts)
+            gs = separation_part(x[:nz])[1]
+            return np.vstack([np.hstack([gc, np.ones((n_c, 1))]),
+                              np.hstack([go, np.zeros((n_o, 1))]),
+                              np.hstack([gs, np.zeros((n_s, 1))])])
+
+        f_cb = _Callback("tune_f", nz + 1, 1, objective, objective_jac)
+        g_cb = _Callback("tune_g", nz + 1, n_c + n_o + n_s, constraints, constraints_jac)
+        xs = ca.MX.sym("x", nz + 1)
+        nlp = {"x": xs, "f": f_cb(xs), "g": g_cb(xs)}
+        opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": budget,
+                "ipopt.print_level": 5 if verbose else 0, "print_time": False,
+                "ipopt.sb": "yes",  # no banner on stdout
+                "ipopt.tol": 1e-6,
+                "ipopt.acceptable_tol": 1e-3, "ipopt.acceptable_iter": 5,
+                "ipopt.acceptable_obj_change_tol": 1e-5}
+        solver = ca.nlpsol("tune", "ipopt", nlp, opts)
+        vc = ev.rows(z_start, counts)[0]
+        x0 = np.append(z_start, -vc.max())  # s at the start: the round's margin
+        # Ctrl-C inside IPOPT or a callback: CasADi makes it a failed solve; raise it
+        sol = interrupt.call(solver, x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0,
+                             stats=solver.stats, what="the tuning's IPOPT solve")
+        return np.asarray(sol["x"]).reshape(-1)[:nz], solver.stats(), constraints
+
     start = time.perf_counter()
-    lbx = np.append(np.full(nz, float(log_bounds[0])),
-                    -np.inf if sigma_min is None else sigma_min)
-    ubx = np.append(np.full(nz, float(log_bounds[1])), np.inf)
-    # K depends on Q and R only through their ratio (K(cQ, cR) = K(Q, R)): fix the first
-    # output weight to remove that flat direction, which otherwise stalls the solver.
-    lbx[0] = ubx[0] = z0[0]
-    if tune_gain:  # the RK4 step is sized for the starting loop: keep alpha within 20x
-        lbx[nz - 1], ubx[nz - 1] = np.log(alpha) - np.log(20.0), np.log(alpha) + np.log(20.0)
-    x0 = np.append(z0, before["margin"])  # s at the start: the starting margin
-    # Ctrl-C inside IPOPT or a callback: CasADi makes it a failed solve; raise it instead
-    sol = interrupt.call(solver, x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0,
-                         stats=solver.stats, what="the tuning's IPOPT solve")
+    z_opt, iterations, rounds = z0, 0, []
+    while True:
+        # The controller set of the rows is frozen for a round (its count at the
+        # round's start, the exponents with the largest compensator shares), so that no
+        # share crossing the threshold makes a row jump inside a solve; the next round
+        # starts from the solution with the classification found there.
+        counts_start = ev.controller_counts(z_opt)
+        ev.frozen = counts_start
+        z_opt, stats, constraints = solve_round(z_opt, max(max_iter - iterations, 0))
+        iterations += int(stats.get("iter_count", 0))
+        frozen_masks = [ev._row_mask(sens.vectors, k) for k, sens in enumerate(ev.at(z_opt))]
+        ev.frozen = None
+        unchanged = all(np.array_equal(m, ev.controller_mask(sens, case)) for m, sens, case
+                        in zip(frozen_masks, ev.at(z_opt), cases, strict=True))
+        success = bool(stats.get("success", False))
+        rounds.append(f"{stats.get('return_status')} ({stats.get('iter_count')} iterations"
+                      f"{'' if unchanged else ', controller set changed'})")
+        if (success and unchanged) or iterations >= max_iter or len(rounds) >= max_rounds:
+            break
     wall = time.perf_counter() - start
-    stats = solver.stats()
-    z_opt = np.asarray(sol["x"]).reshape(-1)[:nz]
     after = _summary(ev, z_opt)
-    success = bool(stats.get("success", False))
     note = ""
     # Stopped early (iteration limit, stall at a kink of the max): the last iterate may
     # be infeasible or worse than a point already evaluated; return the best feasible one.
-    if not (success and feasible_at(after)) and best["z"] is not None and (
+    if not (success and unchanged and feasible_at(after)) and best["z"] is not None and (
             not feasible_at(after) or best["margin"] > after["margin"]):
         z_opt, after = best["z"], _summary(ev, best["z"])
         note = "; returned the best feasible point evaluated (not IPOPT's last iterate)"
     g_final = np.asarray(constraints(np.append(z_opt, after["margin"])))
     feasible = feasible_at(after)
-    converged = success and feasible and not note
-    message = (f"IPOPT: {stats.get('return_status')} after {stats.get('iter_count')} "
-               f"iterations; margin {before['margin']:.4g} -> {after['margin']:.4g} 1/s{note}")
+    converged = success and unchanged and feasible and not note
+    message = (f"IPOPT: {stats.get('return_status')} after {iterations} iterations in "
+               f"{len(rounds)} round(s) [{'; '.join(rounds)}]; margin "
+               f"{before['margin']:.4g} -> {after['margin']:.4g} 1/s{note}")
     if not feasible:
         message += ("; constraints NOT met: "
                     f"max Re of non-controller exponents {after['others_max']:.4g} 1/s "
@@ -577,7 +695,7 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         margin_after=after["margin"], exponents_before=before["exponents"],
         exponents_after=after["exponents"], controller_before=before["mask"],
         controller_after=after["mask"], open_loop_max_real=open_loop, converged=converged,
-        status=str(stats.get("return_status")), iterations=int(stats.get("iter_count", 0)),
+        status=str(stats.get("return_status")), iterations=iterations,
         wall_time=wall, message=message, labels=tuple(c.label for c in cases),
         feasible=bool(feasible))
     if raise_on_failure and not converged:

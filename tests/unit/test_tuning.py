@@ -145,3 +145,49 @@ def test_early_stop_returns_a_feasible_point_no_worse_than_the_start(problem):
         # tuner (RK4) and independent monodromy agree to ~1e-6 1/s (see above)
         np.testing.assert_allclose(margin, res.margin_after, rtol=1e-3)
         assert fl.exponents.real.max() <= max(res.open_loop_max_real + 1e-3 + 1e-6, -margin)
+
+
+def _evaluator(problem, r=10.0):
+    from design.tuning import ClosedLoopEvaluator, closed_loop_case
+
+    plant, T = problem
+    case = closed_loop_case(plant, T, OMEGA, N, "", 2000, 4, 1.0)
+    z = np.log(np.array([1.0, 1.0, r, r]))
+    return ClosedLoopEvaluator([case], 0.5, 200.0), z
+
+
+def test_separation_rows_match_central_differences(problem):
+    # The rows' values are distances of the exponents; their gradients (chain rule on
+    # the complex exponent gradients) against central differences of the same rows.
+    ev, z = _evaluator(problem)
+    vals, grads = ev.separation_rows(z, 0.5)
+    assert vals.size >= 1
+    h = 1e-6
+    for k in range(1, z.size):
+        dz = np.zeros(z.size)
+        dz[k] = h
+        plus, minus = ev.separation_rows(z + dz, 0.5)[0], ev.separation_rows(z - dz, 0.5)[0]
+        # truncation ~ h^2 |d3 eta| and round-off ~ eps |eta| / h ~ 1e-9
+        np.testing.assert_allclose(grads[:, k], (plus - minus) / (2 * h), rtol=1e-5,
+                                   atol=1e-7)
+
+
+def test_frozen_classification_is_the_study_one_away_from_the_threshold(problem):
+    ev, z = _evaluator(problem)
+    (sens,) = ev.at(z)
+    study = ev.controller_mask(sens, ev.cases[0])
+    ev.frozen = ev.controller_counts(z)
+    (sens,) = ev.at(z)
+    np.testing.assert_array_equal(ev._row_mask(sens.vectors, 0), study)
+
+
+def test_converged_needs_ipopt_success_and_an_unchanged_classification(problem):
+    # converged is IPOPT's own status of the last round, never a relabel
+    plant, T = problem
+    res = tune(plant, T, rotor_speed=OMEGA, r0=100 * np.ones(2), max_iter=60)
+    assert res.converged, res.message
+    assert res.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    last_round = res.message.split("[")[1].split("]")[0].split("; ")[-1]
+    assert last_round.startswith(res.status) and "controller set changed" not in last_round
+    short = tune(plant, T, rotor_speed=OMEGA, r0=100 * np.ones(2), max_iter=1)
+    assert not short.converged and short.status == "Maximum_Iterations_Exceeded"
