@@ -19,9 +19,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+# benchmarks/trim.py would shadow the trim package (which --helicopter's trim needs):
+# drop this script's folder from the path
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
 
 def synthetic_plant(n_modes: int = 15, seed: int = 3):
@@ -77,7 +84,7 @@ def main(argv=None):
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--helicopter", action="store_true", help="use the 80 kts helicopter")
-    ap.add_argument("--max-iter", type=int, default=40)
+    ap.add_argument("--max-iter", type=int, default=100)
     args = ap.parse_args(argv)
 
     if args.helicopter:

@@ -351,37 +351,6 @@ class ClosedLoopEvaluator:
         return tuple(np.concatenate(a) if a else np.zeros((0,) if k % 2 == 0 else (0, len(z)))
                      for k, a in enumerate(out))
 
-    def separation_rows(self, z, separation: float) -> tuple[np.ndarray, np.ndarray]:
-        """separation - |eta_i - eta_j| [1/s] for the distinct pairs of the rows'
-        controller exponents, with gradients (rows, nz), sorted in decreasing order.
-
-        A conjugate pair counts once; its own distance is 2 |Im eta|. Sorted values are
-        continuous in z (as the epigraph rows). Keeping the controller exponents apart
-        keeps them simple, where their real parts are smooth (see :func:`tune`).
-        """
-        vals, grads = [], []
-        for k, sens in enumerate(self.at(z)):
-            mask = self._row_mask(sens.vectors, k)
-            reps = np.flatnonzero(mask & (sens.exponents.imag >= 0.0))
-            eta, d_eta = sens.exponents, sens.gradients
-            terms = []
-            for a, i in enumerate(reps):
-                if eta[i].imag > 0:
-                    terms.append((eta[i], d_eta[i], eta[i].conj(), d_eta[i].conj()))
-                for j in reps[a + 1:]:
-                    terms.append((eta[i], d_eta[i], eta[j], d_eta[j]))
-                    if eta[i].imag > 0 and eta[j].imag > 0:
-                        terms.append((eta[i], d_eta[i], eta[j].conj(), d_eta[j].conj()))
-            for e1, g1, e2, g2 in terms:
-                diff = e1 - e2
-                dist = max(abs(diff), np.finfo(float).tiny)
-                vals.append(separation - dist)
-                grads.append(-np.real(diff.conj() * (g1 - g2)) / dist)
-        if not vals:
-            return np.zeros(0), np.zeros((0, len(z)))
-        order = np.argsort(-np.asarray(vals), kind="stable")
-        return np.asarray(vals)[order], np.vstack(grads)[order]
-
     def row_counts(self, z) -> list[tuple[int, int]]:
         """Per case (controller exponents, at most OTHER_ROWS others) at z, a pair once."""
         counts = []
@@ -458,9 +427,8 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
          q0=None, r0=None, sigma_min: float | None = None, other_tolerance: float = 1e-3,
          log_bounds: tuple[float, float] = (-9.2, 9.2), rho: float = 200.0,
          participation_threshold: float = 0.5, t_matrix_errors: Sequence[np.ndarray] = (),
-         ibc_bound: float | None = None, baseline_harmonics=None, max_iter: int = 40,
-         max_rounds: int = 10, separation: float | None = None,
-         log_radius: float | None = None,
+         ibc_bound: float | None = None, baseline_harmonics=None, max_iter: int = 100,
+         max_rounds: int = 10,
          n_steps: int | None = None, labels: Sequence[str] = (), verbose: bool = False,
          tune_gain: bool = False, raise_on_failure: bool = False) -> TuningResult:
     """Optimise diagonal Q and R for the closed-loop stability margin.
@@ -513,14 +481,6 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         a solve); the next round starts from the solution, until a round ends with
         IPOPT's success (Solve_Succeeded or Solved_To_Acceptable_Level) and the
         study's classification at its solution equals the frozen one.
-    separation : float [1/s], optional
-        If given, also keep every two controller exponents (a conjugate pair
-        included) at least this far apart, so that they stay simple eigenvalues where
-        their real parts are smooth: the supremum of a spectral abscissa typically sits
-        where exponents coalesce (a defective eigenvalue), where no KKT point exists.
-    log_radius : float, optional
-        If given, bound each free ln(weight) to within this of its start (a trust
-        box; the problem solved is then the boxed one).
 
     Returns
     -------
@@ -587,9 +547,6 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     # K depends on Q and R only through their ratio (K(cQ, cR) = K(Q, R)): fix the first
     # output weight to remove that flat direction, which otherwise stalls the solver.
     lbx[0] = ubx[0] = z0[0]
-    if log_radius is not None:  # a box around the start in each ln(weight)
-        lbx[1:nz] = np.maximum(lbx[1:nz], z0[1:] - log_radius)
-        ubx[1:nz] = np.minimum(ubx[1:nz], z0[1:] + log_radius)
     if tune_gain:  # the RK4 step is sized for the starting loop: keep alpha within 20x
         lbx[nz - 1], ubx[nz - 1] = np.log(alpha) - np.log(20.0), np.log(alpha) + np.log(20.0)
 
@@ -606,29 +563,18 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         """One IPOPT solve with the controller classification of z_start frozen."""
         counts = ev.row_counts(z_start)
         n_c, n_o = sum(c for c, _ in counts), sum(o for _, o in counts)
-        n_s = ev.separation_rows(z_start, separation)[0].size if separation else 0
-
-        def separation_part(z):
-            if not n_s:
-                return np.zeros(0), np.zeros((0, nz))
-            vs, gs = ev.separation_rows(z, separation)
-            pad = n_s - vs.size  # fewer pairs than at the start: inactive constant rows
-            return (np.concatenate([vs, np.full(max(pad, 0), INACTIVE_ROW)])[:n_s],
-                    np.vstack([gs, np.zeros((max(pad, 0), nz))])[:n_s])
 
         def constraints(x):
             vc, _, vo, _ = ev.rows(x[:nz], counts)
-            return np.concatenate([vc + x[nz], vo - bound_o, separation_part(x[:nz])[0]])
+            return np.concatenate([vc + x[nz], vo - bound_o])
 
         def constraints_jac(x):
             _, gc, _, go = ev.rows(x[:nz], counts)
-            gs = separation_part(x[:nz])[1]
             return np.vstack([np.hstack([gc, np.ones((n_c, 1))]),
-                              np.hstack([go, np.zeros((n_o, 1))]),
-                              np.hstack([gs, np.zeros((n_s, 1))])])
+                              np.hstack([go, np.zeros((n_o, 1))])])
 
         f_cb = _Callback("tune_f", nz + 1, 1, objective, objective_jac)
-        g_cb = _Callback("tune_g", nz + 1, n_c + n_o + n_s, constraints, constraints_jac)
+        g_cb = _Callback("tune_g", nz + 1, n_c + n_o, constraints, constraints_jac)
         xs = ca.MX.sym("x", nz + 1)
         nlp = {"x": xs, "f": f_cb(xs), "g": g_cb(xs)}
         opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": budget,

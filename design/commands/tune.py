@@ -24,8 +24,8 @@ def add_arguments(p):
                                      "study's, design.study.DEFAULT_ALPHA)")
     p.add_argument("--tune-gain", action="store_true",
                    help="also tune the loop gain alpha of C_c = -(2 alpha / T_rev) I")
-    p.add_argument("--max-iter", type=ck.integer(low=0), default=40,
-                   help="IPOPT iterations >= 0 (default 40)")
+    p.add_argument("--max-iter", type=ck.integer(low=0), default=100,
+                   help="IPOPT iterations >= 0, over all rounds (default 100)")
     ck.add_model_arguments(p, drag_help="fuselage drag multiplier in [0, 10] (default: the "
                                         "study's, 0.5 at 170 kt)")
     p.add_argument("--save", type=ck.output_file, default=None, metavar="FILE",

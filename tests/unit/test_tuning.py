@@ -156,22 +156,6 @@ def _evaluator(problem, r=10.0):
     return ClosedLoopEvaluator([case], 0.5, 200.0), z
 
 
-def test_separation_rows_match_central_differences(problem):
-    # The rows' values are distances of the exponents; their gradients (chain rule on
-    # the complex exponent gradients) against central differences of the same rows.
-    ev, z = _evaluator(problem)
-    vals, grads = ev.separation_rows(z, 0.5)
-    assert vals.size >= 1
-    h = 1e-6
-    for k in range(1, z.size):
-        dz = np.zeros(z.size)
-        dz[k] = h
-        plus, minus = ev.separation_rows(z + dz, 0.5)[0], ev.separation_rows(z - dz, 0.5)[0]
-        # truncation ~ h^2 |d3 eta| and round-off ~ eps |eta| / h ~ 1e-9
-        np.testing.assert_allclose(grads[:, k], (plus - minus) / (2 * h), rtol=1e-5,
-                                   atol=1e-7)
-
-
 def test_frozen_classification_is_the_study_one_away_from_the_threshold(problem):
     ev, z = _evaluator(problem)
     (sens,) = ev.at(z)
