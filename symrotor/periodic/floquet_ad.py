@@ -401,7 +401,9 @@ class ParametricMonodromy:
         x_k = P_{k-1} ... P_0 r_i marched forward, u_{k+1} = P_{k+1}^T ... P_{N-1}^T
         conj(l_i) backward, and u^T (dP_k/dp) x the reverse-mode (vector-Jacobian)
         product of one RK4 step through its stages, contracted with dA/dp at the
-        nodes. The work is n_selected vector marches instead of n_p matrix ones.
+        nodes. The work is n_selected vector marches instead of n_p matrix ones (one
+        per conjugate pair: the other member's gradient is its conjugate), contracted
+        through M(t) when A_param[R, C] = L(q) M(t) (see ``_left_factor``).
 
         Parameters
         ----------
