@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -214,6 +215,10 @@ class LiftedEigen(NamedTuple):
     quality: float
     rel_change: np.ndarray | None
     condition: np.ndarray | None = None
+    #: One segment with a perturbation: the eigenvector matrix W (n, n) as LAPACK gave
+    #: it and its inverse, the basis of :func:`refined_eig`.
+    right: np.ndarray | None = None
+    left: np.ndarray | None = None
 
 
 def lifted_eig(segments: np.ndarray, snap: float,
@@ -292,16 +297,91 @@ def lifted_eig(segments: np.ndarray, snap: float,
     seg_norm = float(np.max(np.linalg.norm(segments, axis=(1, 2))))
     with np.errstate(over="ignore", divide="ignore"):
         quality = min(seg_norm / max(float(np.min(np.abs(lam))), tiny), 1e300)
-    rel_change = condition = None
+    rel_change = condition = rows = None
     if perturbation is not None:
         several = isinstance(perturbation, tuple)
         dLs = [p[0] if m == 1 else block_cyclic(p)
                for p in (perturbation if several else (perturbation,))]
-        rel_change, condition = _first_order_change(vec_all, dLs, keep, lam, m)
+        rel_change, condition, rows = _first_order_change(vec_all, dLs, keep, lam, m)
         condition = condition * float(np.linalg.norm(L))
         if not several:
             rel_change = rel_change[0]
+    if m == 1 and rows is not None:
+        return LiftedEigen(log_abs, angle, vectors, quality, rel_change, condition,
+                           vec_all, rows)
     return LiftedEigen(log_abs, angle, vectors, quality, rel_change, condition)
+
+
+def refined_eig(matrix: np.ndarray, basis: LiftedEigen, snap: float, perturbation: tuple,
+                tol: float) -> LiftedEigen | None:
+    """Eigen-data of ``matrix`` (n, n) by perturbation theory from a nearby matrix's.
+
+    ``basis`` is :func:`lifted_eig` of one segment near ``matrix`` (e.g. a coarser pass
+    of the same monodromy), with its eigenvector matrix W and inverse Y. In that basis
+    B = Y matrix W = D + E (D diagonal, E off-diagonal and small) the eigenvectors are
+    e_i + c_i with c_ji = (E_ji + sum_k E_jk c_ki) / (lambda_i - D_j) and
+    lambda_i = D_i + sum_k E_ik c_ki, solved by fixed-point iteration (each pass gains
+    one order in max |C|; C starts at 0). Accepted when the residual of every
+    eigenpair of B, ||B x_i - lambda_i x_i|| / (|lambda_i| ||x_i||), is <= ``tol``
+    (B is near diagonal, so its eigenvalues are conditioned ~1 and that is their
+    relative error); else None, and the caller runs the eigensolver (close
+    eigenvalues, a basis too far away). Real eigenvalues and conjugate pairs of the
+    basis (LAPACK's exact structure for a real matrix) are kept exactly.
+    ``perturbation``: as in :func:`lifted_eig` (a tuple of one-segment arrays); the
+    first-order changes are taken in the basis (their relative error is max |C|).
+    """
+    W, Y = basis.right, basis.left
+    if W is None or Y is None:
+        return None
+    B = Y @ (matrix @ W)
+    d = np.diag(B).copy()
+    E = B - np.diag(d)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        C = np.zeros_like(B)
+        lam = d
+        for _ in range(4):
+            denom = lam[None, :] - d[:, None]
+            np.fill_diagonal(denom, 1.0)
+            C_new = (E + E @ C) / denom
+            np.fill_diagonal(C_new, 0.0)
+            change = float(np.max(np.abs(C_new - C)))
+            C, lam = C_new, d + np.sum(E * C_new.T, axis=1)
+            if not math.isfinite(change) or change > 1e-2 or change < 1e-15:
+                break
+        X = C + np.eye(B.shape[0])
+        residual = np.linalg.norm(B @ X - X * lam[None, :], axis=0) \
+            / (np.abs(lam) * np.linalg.norm(X, axis=0))
+    if not np.all(np.isfinite(residual)) or float(np.max(residual)) > tol:
+        return None
+    vec = W + W @ C
+    n = W.shape[0]
+    real = np.all(W.imag == 0, axis=0)
+    lam = np.where(real, lam.real, lam)
+    vec[:, real] = vec[:, real].real
+    i = 0
+    while i < n - 1:  # conjugate pairs are consecutive (LAPACK): keep them exact
+        if not real[i] and np.array_equal(W[:, i + 1], W[:, i].conj()):
+            lam[i + 1], vec[:, i + 1] = np.conj(lam[i]), vec[:, i].conj()
+            i += 2
+        else:
+            i += 1
+    tiny = np.finfo(float).tiny
+    log_abs = np.log(np.maximum(np.abs(lam), tiny))
+    angle = fold_angle(np.angle(lam), snap)
+    angle = np.where(real & (lam.real < 0), np.pi, angle)
+    norms = np.linalg.norm(vec, axis=0)
+    vectors = vec / np.where(norms > 0, norms, 1.0)
+    with np.errstate(over="ignore", divide="ignore"):
+        quality = min(float(np.linalg.norm(matrix)) / max(float(np.min(np.abs(lam))), tiny),
+                      1e300)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        rel_change = np.array([np.abs(np.sum((Y @ p[0]) * W.T, axis=1)) / np.abs(lam)
+                               for p in perturbation])
+        condition = (np.linalg.norm(Y, axis=1) * np.linalg.norm(W, axis=0) / np.abs(lam)
+                     * float(np.linalg.norm(matrix)))
+    rel_change = np.where(np.isfinite(rel_change), rel_change, np.inf)
+    condition = np.where(np.isfinite(condition), condition, np.inf)
+    return LiftedEigen(log_abs, angle, vectors, quality, rel_change, condition, W, Y)
 
 
 def block_cyclic(segments: np.ndarray) -> np.ndarray:
@@ -315,8 +395,9 @@ def block_cyclic(segments: np.ndarray) -> np.ndarray:
 
 
 def _first_order_change(vectors: np.ndarray, dLs: list, keep: np.ndarray,
-                        lam: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """(m |(W^-1 dL W)_ii| / |lambda_i| per dL (k, n), m ||y_i|| ||w_i|| / |lambda_i|).
+                        lam: np.ndarray, m: int):
+    """(m |(W^-1 dL W)_ii| / |lambda_i| per dL (k, n), m ||y_i|| ||w_i|| / |lambda_i|,
+    the rows ``keep`` of W^-1 (None if W is singular)).
 
     For the kept eigenvalues; inf where W is singular or dL not finite.
     """
@@ -327,7 +408,7 @@ def _first_order_change(vectors: np.ndarray, dLs: list, keep: np.ndarray,
         # columns `keep` of W_full^-T.
         rows = np.linalg.solve(vectors.T, np.eye(vectors.shape[0])[:, keep]).T  # (n, mn)
     except np.linalg.LinAlgError:
-        return np.full((k, keep.size), np.inf), np.full(keep.size, np.inf)
+        return np.full((k, keep.size), np.inf), np.full(keep.size, np.inf), None
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = np.full((k, keep.size), np.inf)
         for j, dL in enumerate(dLs):
@@ -336,7 +417,7 @@ def _first_order_change(vectors: np.ndarray, dLs: list, keep: np.ndarray,
                 out[j] = m * np.abs(d_lam) / np.abs(lam)
         cond = m * np.linalg.norm(rows, axis=1) * np.linalg.norm(W, axis=0) / np.abs(lam)
     return (np.where(np.isfinite(out), out, np.inf),
-            np.where(np.isfinite(cond), cond, np.inf))
+            np.where(np.isfinite(cond), cond, np.inf), rows)
 
 
 def hill_select(eigenvalues: np.ndarray, eigenvectors: np.ndarray, n: int, H: int,

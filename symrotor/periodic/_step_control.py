@@ -168,7 +168,7 @@ def refine(transitions, p: int, n_first: int, m: int, rtol: float, max_steps: in
         R = segs + E
         w = _g(r, p, q) / N**q
         F = None if R_prev is None else (R_prev - R) * (w / (w_prev - w))
-        step = _assess(segs, R, E, F, m, N, rtol)
+        step = _assess(segs, R, E, F, m, N, rtol, None if best is None else best["eig"])
         best = step
         run.update(n_steps=N, n_coarse=max(m, N // 4))
         if step["accept"] is not None:
@@ -194,13 +194,24 @@ def refine(transitions, p: int, n_first: int, m: int, rtol: float, max_steps: in
     return _finish(run, best, segs)
 
 
-def _assess(segs, R, E, F, m, N, rtol) -> dict:
-    """Estimates of Phi_N (from E) and R_N (from F), and which one (if any) is accepted."""
+def _assess(segs, R, E, F, m, N, rtol, basis=None) -> dict:
+    """Estimates of Phi_N (from E) and R_N (from F), and which one (if any) is accepted.
+
+    ``basis``: the eigen-data of the previous pass, from which those of this one are
+    refined by perturbation theory when that is accurate enough
+    (:func:`_numerics.refined_eig`; else the eigensolver runs).
+    """
     perturbations = (E,) if F is None else (E, F)
     # With one pair only Phi can be accepted: take its eigenvalues (the first-order
     # changes are the same at Phi and at R), so that accepting it costs no second
     # eigendecomposition.
-    eig = _num.lifted_eig(segs if F is None else R, EDGE_SNAP, perturbation=perturbations)
+    target = segs if F is None else R
+    eig = None
+    if basis is not None and m == 1:
+        # The neglected terms of the refinement stay far below what rtol resolves.
+        eig = _num.refined_eig(target[0], basis, EDGE_SNAP, perturbations, 1e-3 * rtol)
+    if eig is None:
+        eig = _num.lifted_eig(target, EDGE_SNAP, perturbation=perturbations)
     # Frobenius norms: within sqrt(n) of the 2-norm, and no SVD per pass.
     seg_norms = np.linalg.norm(segs, axis=(1, 2))
     roundoff = _EPS * math.sqrt(N / m) * eig.condition
@@ -209,7 +220,7 @@ def _assess(segs, R, E, F, m, N, rtol) -> dict:
     amplification = math.exp(min(spread / m, 700.0))
     tol_mat = max(rtol / amplification, 1e-13)
     mats = [_relative_norm(P, seg_norms) for P in perturbations]
-    out = {"eig": eig, "seg_norms": seg_norms, "est_phi": float(np.max(est[0])),
+    out = {"eig": eig, "basis": basis, "rtol": rtol, "seg_norms": seg_norms, "est_phi": float(np.max(est[0])),
            "est_R": float(np.max(est[1])) if F is not None else math.inf,
            "mat_phi": mats[0], "mat_R": mats[1] if F is not None else math.inf,
            "amplification": amplification, "accept": None}
@@ -230,8 +241,15 @@ def _finish(run: dict, step: dict, segs: np.ndarray) -> dict:
         run["stopped_by"] = "converged"
     est, mat = ((step["est_R"], step["mat_R"]) if choice == "R"
                 else (step["est_phi"], step["mat_phi"]))
-    eig = step["eig"] if choice == "R" or step["est_R"] == math.inf \
-        else _num.lifted_eig(segs, EDGE_SNAP)
+    if choice == "R" or step["est_R"] == math.inf:
+        eig = step["eig"]
+    else:  # Phi accepted after eigen-data of R were taken: those of Phi itself
+        eig = None
+        if step["basis"] is not None and segs.shape[0] == 1:
+            zero = (np.zeros_like(segs),)
+            eig = _num.refined_eig(segs[0], step["basis"], EDGE_SNAP, zero, 1e-3 * step["rtol"])
+        if eig is None:
+            eig = _num.lifted_eig(segs, EDGE_SNAP)
     run.update(log_abs=eig.log_abs, angle=eig.angle, vectors=eig.vectors,
                error_estimate=min(est, mat * step["amplification"]),
                matrix_error_estimate=mat, extrapolated=choice == "R")

@@ -69,6 +69,8 @@ _ROUNDOFF = 1e4 * np.finfo(float).eps
 LIFTED_MAX_DIM = 1024
 #: Largest dimension (2H + 1) n of the Hill matrix the stiff path grows H to.
 HILL_MAX_DIM = 2400
+# h nu of the first pass of the step control at rtol 1e-9 (MonodromySolver).
+_FIRST_THETA = 2.8
 
 
 @functools.cache
@@ -545,7 +547,7 @@ class MonodromySolver(FloquetSolver):
             systems (h nu = 0.53 and 0.75 there); at most h nu = 3, below the Magnus
             series' convergence bound (integral of ||A|| < pi).
             """
-            theta = min(2.8 * (rtol / 1e-9) ** (1.0 / (p + 2)), 3.0)
+            theta = min(_FIRST_THETA * (rtol / 1e-9) ** (1.0 / (p + 2)), 3.0)
             return math.ceil(nu * T / theta)
 
         def scheme(order):

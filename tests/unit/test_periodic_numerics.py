@@ -89,3 +89,40 @@ def test_first_order_change_of_a_defective_matrix_is_infinite_or_large():
     J = np.array([[[1.0, 1.0], [0.0, 1.0]]])
     eig = num.lifted_eig(J, 1e-9, perturbation=np.full((1, 2, 2), 1e-10))
     assert np.all(eig.rel_change > 1e-6)
+
+
+@pytest.mark.parametrize("size", [1e-8, 1e-5])
+def test_refined_eigen_data_match_the_eigensolver(size):
+    # Eigen-data of A + dA from those of A by perturbation theory, against LAPACK on
+    # A + dA (a second algorithm). Accepted only when the eigenpair residuals in the
+    # near-diagonal basis are <= tol; that bounds the relative eigenvalue error (B's
+    # eigenvalues are conditioned ~1, the transformation back adds eps cond(W)).
+    # The vectors' error is the residual over the relative gap (>= 1e-2 here).
+    rng = np.random.default_rng(11)
+    n = 12
+    A = rng.standard_normal((n, n)) / np.sqrt(n) + np.diag(np.linspace(-3.0, 3.0, n))
+    dA = size * rng.standard_normal((n, n))
+    basis = num.lifted_eig(A[None], 1e-9, perturbation=(dA[None],))
+    tol = 1e-12
+    ref = num.refined_eig(A + dA, basis, 1e-9, (dA[None],), tol)
+    assert ref is not None
+    lam, V = np.linalg.eig(A + dA)
+    mu = np.exp(ref.log_abs + 1j * ref.angle)
+    cond = np.linalg.cond(basis.right)
+    assert max(_matched_rel_change(mu, lam)) <= tol + 1e3 * EPS * cond
+    # Real matrix: real eigenvalues stay exactly real, pairs exactly conjugate.
+    assert sorted(np.round(mu.imag, 12)) == sorted(np.round(-mu.imag, 12))
+    for i, m in enumerate(mu):
+        j = int(np.argmin(np.abs(lam - m)))
+        v = V[:, j] * np.vdot(V[:, j], ref.vectors[:, i])
+        v /= abs(np.vdot(V[:, j], ref.vectors[:, i]))
+        assert np.linalg.norm(v - ref.vectors[:, i]) <= 1e-9
+
+
+def test_refinement_declines_close_eigenvalues():
+    # Two eigenvalues 1e-9 apart and a perturbation 1e-6 that mixes them: perturbation
+    # theory does not apply, the eigensolver must run (None).
+    A = np.diag([1.0, 1.0 + 1e-9, 2.0])
+    dA = 1e-6 * np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    basis = num.lifted_eig(A[None], 1e-9, perturbation=(dA[None],))
+    assert num.refined_eig(A + dA, basis, 1e-9, (dA[None],), 1e-12) is None
