@@ -534,8 +534,23 @@ class MonodromySolver(FloquetSolver):
         # frequencies and the significant harmonics of A, with two of margin (a mode's
         # content further out, if any, aliases into the ones kept: only the dominant
         # harmonic is chosen from them).
-        eig_avg = np.linalg.eigvals(M0b)  # the averaged system's exponents
-        k_avg = math.ceil(float(np.max(np.abs(eig_avg.imag), initial=0.0)) / w)
+        # The averaged system's exponents eta bound both choices. Cheap bounds first:
+        # Re eta lies in the numerical range of the symmetric part, |Im eta| <= the
+        # spectral (<= Frobenius) norm of the skew part. When they already give one
+        # segment and the fewest samples, the eigenvalues themselves change nothing.
+        # Largest ratio |mu_max / mu_min| per segment. The integration error of a
+        # segment matrix is relative to its norm, so it reaches the smallest root
+        # lambda amplified by this ratio.
+        ratio_max = 1e3
+        k_bound = math.ceil(float(np.linalg.norm(0.5 * (M0b - M0b.T))) / w)
+        if (2 * (k_bound + K_eff + 2) + 1 <= 16
+                and (segments is not None or self._segments_needed(
+                    T * float(np.ptp(np.linalg.eigvalsh(0.5 * (M0b + M0b.T)))), 1,
+                    ratio_max) == 1)):
+            eig_avg, k_avg = None, k_bound
+        else:
+            eig_avg = np.linalg.eigvals(M0b)
+            k_avg = math.ceil(float(np.max(np.abs(eig_avg.imag), initial=0.0)) / w)
         min_samples = max(16, 2 * (k_avg + K_eff + 2) + 1)
         prefixes: dict[tuple[int, int], np.ndarray] = {}
 
@@ -586,12 +601,10 @@ class MonodromySolver(FloquetSolver):
         # middle of that break-even range.
         switch_above = (math.ceil(8.0 * nu * T * (1e-9 / rtol) ** 0.1)
                         if order is None else None)
-        # Largest ratio |mu_max / mu_min| per segment. The integration error of a
-        # segment matrix is relative to its norm, so it reaches the smallest root
-        # lambda amplified by this ratio.
-        ratio_max = 1e3
         if segments is not None:
             m = int(segments)
+        elif eig_avg is None:  # the numerical-range bound above gave one segment
+            m = 1
         else:
             # A priori segment count from the spread of the averaged system's
             # exponents (the multipliers' spread is checked after the run).
