@@ -698,19 +698,37 @@ class MonodromySolver(FloquetSolver):
         M = prefix.shape[0] - 1
         times = self.system.period * np.arange(M + 1) / M
         n = vectors.shape[0]
+        # A column that is the exact conjugate of the one before, with the conjugate
+        # exponent (a real system's complex pair, as LAPACK returns it), has the
+        # conjugate samples: its harmonic k is the conjugate of the other's -k.
+        twin = np.zeros(n, dtype=bool)
+        j = 0
+        while j < n - 1:
+            if (exponents[j + 1] == np.conj(exponents[j]) and np.any(vectors[:, j].imag)
+                    and np.array_equal(vectors[:, j + 1], vectors[:, j].conj())):
+                twin[j + 1] = True
+                j += 2
+            else:
+                j += 1
+        own = np.nonzero(~twin)[0]
+        v_own = vectors[:, own]
         with np.errstate(over="ignore", under="ignore"):
             # Two real (M + 1) n x n products on contiguous copies of the real and
             # imaginary parts (numpy's matmul is slow on the strided views
             # vectors.real, vectors.imag, and on a real-complex pair).
             stacked = prefix.reshape(-1, n)
-            samples = (stacked @ np.ascontiguousarray(vectors.real)
-                       + 1j * (stacked @ np.ascontiguousarray(vectors.imag)))
-            samples = samples.reshape(M + 1, n, n) \
-                * np.exp(-np.outer(times, exponents))[:, None, :]
-        closure = float(np.max(np.linalg.norm(samples[M] - vectors, axis=0)
-                               / np.linalg.norm(vectors, axis=0)))
+            samples = (stacked @ np.ascontiguousarray(v_own.real)
+                       + 1j * (stacked @ np.ascontiguousarray(v_own.imag)))
+            samples = samples.reshape(M + 1, n, own.size) \
+                * np.exp(-np.outer(times, exponents[own]))[:, None, :]
+        closure = float(np.max(np.linalg.norm(samples[M] - v_own, axis=0)
+                               / np.linalg.norm(v_own, axis=0)))
         orders = np.rint(np.fft.fftfreq(M, 1.0 / M)).astype(int)
-        return np.fft.fft(samples[:M], axis=0) / M, orders, closure
+        harmonics = np.empty((M, n, n), dtype=complex)
+        harmonics[:, :, own] = np.fft.fft(samples[:M], axis=0) / M
+        pairs = np.nonzero(twin)[0]
+        harmonics[:, :, pairs] = np.conj(harmonics[(-np.arange(M)) % M][:, :, pairs - 1])
+        return harmonics, orders, closure
 
     @staticmethod
     def _segments_needed(spread, m, ratio_max) -> int:
