@@ -354,17 +354,13 @@ def refined_eig(matrix: np.ndarray, basis: LiftedEigen, snap: float, perturbatio
     if not np.all(np.isfinite(residual)) or float(np.max(residual)) > tol:
         return None
     vec = W + W @ C
-    n = W.shape[0]
     real = np.all(W.imag == 0, axis=0)
     lam = np.where(real, lam.real, lam)
     vec[:, real] = vec[:, real].real
-    i = 0
-    while i < n - 1:  # conjugate pairs are consecutive (LAPACK): keep them exact
-        if not real[i] and np.array_equal(W[:, i + 1], W[:, i].conj()):
-            lam[i + 1], vec[:, i + 1] = np.conj(lam[i]), vec[:, i].conj()
-            i += 2
-        else:
-            i += 1
+    # Conjugate pairs are consecutive (LAPACK): keep them exact.
+    second = conjugate_twins(W, ~real[:-1])
+    first = second - 1
+    lam[second], vec[:, second] = np.conj(lam[first]), vec[:, first].conj()
     tiny = np.finfo(float).tiny
     log_abs = np.log(np.maximum(np.abs(lam), tiny))
     angle = fold_angle(np.angle(lam), snap)
@@ -382,6 +378,20 @@ def refined_eig(matrix: np.ndarray, basis: LiftedEigen, snap: float, perturbatio
     rel_change = np.where(np.isfinite(rel_change), rel_change, np.inf)
     condition = np.where(np.isfinite(condition), condition, np.inf)
     return LiftedEigen(log_abs, angle, vectors, quality, rel_change, condition, W, Y)
+
+
+def conjugate_twins(vectors: np.ndarray, candidate: np.ndarray) -> np.ndarray:
+    """Indices j whose column is the exact conjugate of column j - 1 (pairs disjoint).
+
+    ``candidate`` (n - 1,) bool: which j - 1 may start a pair (e.g. the non-real ones).
+    """
+    match = candidate & np.all(vectors[:, 1:] == vectors[:, :-1].conj(), axis=0)
+    twins, j = [], 0
+    for i in np.nonzero(match)[0]:
+        if i >= j:  # column i not already the second of a pair
+            twins.append(i + 1)
+            j = i + 2
+    return np.array(twins, dtype=int)
 
 
 def block_cyclic(segments: np.ndarray) -> np.ndarray:

@@ -702,14 +702,8 @@ class MonodromySolver(FloquetSolver):
         # exponent (a real system's complex pair, as LAPACK returns it), has the
         # conjugate samples: its harmonic k is the conjugate of the other's -k.
         twin = np.zeros(n, dtype=bool)
-        j = 0
-        while j < n - 1:
-            if (exponents[j + 1] == np.conj(exponents[j]) and np.any(vectors[:, j].imag)
-                    and np.array_equal(vectors[:, j + 1], vectors[:, j].conj())):
-                twin[j + 1] = True
-                j += 2
-            else:
-                j += 1
+        twin[_num.conjugate_twins(vectors, (exponents[1:] == np.conj(exponents[:-1]))
+                                  & np.any(vectors[:, :-1].imag != 0, axis=0))] = True
         own = np.nonzero(~twin)[0]
         v_own = vectors[:, own]
         with np.errstate(over="ignore", under="ignore"):
