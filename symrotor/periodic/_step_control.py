@@ -30,6 +30,10 @@ KAPPA the largest ratio measured on benchmarks/floquet.py's two systems (0.07..0
 and the count chosen so that the predicted error of R is TARGET rtol. From the third
 count on, the measured F gives the count (error ~ h^q). Predictions only choose step
 counts; acceptance is always on an estimate of the returned result.
+
+Eigen-data. The first pair runs the eigensolver; later passes refine the previous
+pass's eigen-data by perturbation theory (:func:`_numerics.refined_eig`, accepted on
+its eigenpair residuals at 1e-3 rtol, else the eigensolver runs again).
 """
 
 from __future__ import annotations
@@ -220,7 +224,8 @@ def _assess(segs, R, E, F, m, N, rtol, basis=None) -> dict:
     amplification = math.exp(min(spread / m, 700.0))
     tol_mat = max(rtol / amplification, 1e-13)
     mats = [_relative_norm(P, seg_norms) for P in perturbations]
-    out = {"eig": eig, "basis": basis, "rtol": rtol, "seg_norms": seg_norms, "est_phi": float(np.max(est[0])),
+    out = {"eig": eig, "basis": basis, "rtol": rtol, "seg_norms": seg_norms,
+           "est_phi": float(np.max(est[0])),
            "est_R": float(np.max(est[1])) if F is not None else math.inf,
            "mat_phi": mats[0], "mat_R": mats[1] if F is not None else math.inf,
            "amplification": amplification, "accept": None}
