@@ -39,7 +39,10 @@ _SQRT15 = math.sqrt(15.0)
 NODES = np.array([0.5 - _SQRT15 / 10.0, 0.5, 0.5 + _SQRT15 / 10.0])
 # Bytes of one stacked (chunk, n, n) array: small enough to stay in cache, large
 # enough that the per-call overhead of numpy is small beside the matrix products.
-_CHUNK_BYTES = 2**19
+# At 2**19 (40 steps of 40 states) glibc's allocator returned the chunk's temporaries
+# to the system and page-faulted them back on every chunk: 110-145 us a step instead
+# of 62-65 on benchmarks/floquet.py's rotor-like system (64 and 120 steps).
+_CHUNK_BYTES = 2**18
 _DEGREES = (8, 12, 16, 20)
 _FACTORIALS = np.array([math.factorial(k) for k in range(max(_DEGREES) + 2)], dtype=float)
 
