@@ -164,9 +164,10 @@ def segment_transitions(coefficients: np.ndarray, omega: float, K: int, period: 
     tol : float
         Absolute truncation error allowed in each step exponential.
     samples : int, optional
-        Also return the transition matrices Phi(t_i, 0) at the ``samples`` times
-        t_i = i period / samples, i = 0..samples (a multiple of n_segments dividing
-        n_steps): the result is then (segments, prefix (samples + 1, n, n)).
+        Also return the transition matrices of the ``samples`` equal intervals
+        [t_i, t_(i+1)], t_i = i period / samples (a multiple of n_segments dividing
+        n_steps): the result is then (segments, intervals (samples, n, n))
+        (:func:`symrotor.periodic._numerics.grouped_transitions`).
     """
     from ._numerics import grouped_transitions
 

@@ -98,7 +98,7 @@ def gauss_legendre_segments(evaluate_A, period: float, n_steps: int, n_segments:
     The same steps as :func:`step_propagators` over [0, period], formed and multiplied
     chunk by chunk (:func:`grouped_transitions`), so the memory is that of one chunk
     and the segment matrices, not of all ``n_steps`` propagators. ``samples``: as for
-    :func:`symrotor.periodic._magnus.segment_transitions`.
+    :func:`grouped_transitions`.
     """
     h = period / n_steps
     n = evaluate_A(np.array([0.0])).shape[-1]
@@ -122,9 +122,10 @@ def grouped_transitions(step_block, n: int, n_steps: int, n_segments: int, chunk
     chunk : int
         Most steps formed at once (the memory bound).
     samples : int, optional
-        Also return the transition matrices from 0 to each of ``samples`` + 1 equally
-        spaced times (a multiple of n_segments dividing n_steps): the result is then
-        (segments, prefix (samples + 1, n, n)).
+        Also return the transition matrices of the ``samples`` equal intervals of the
+        period (a multiple of n_segments dividing n_steps): the result is then
+        (segments, intervals (samples, n, n)); Phi(t_i, 0) is the product of the first
+        i of them.
     """
     groups_count = samples if samples is not None else n_segments
     if n_steps % groups_count or groups_count % n_segments:
@@ -151,7 +152,9 @@ def grouped_transitions(step_block, n: int, n_steps: int, n_segments: int, chunk
     if samples is None:
         return groups
     segments = ordered_product(groups.reshape(n_segments, samples // n_segments, n, n))
-    return segments, prefix_products(groups)
+    # The intervals, not their prefix products: only the returned pass's samples are
+    # used, and only applied to the eigenvectors (n x n columns, not n x n matrices).
+    return segments, groups
 
 
 def ordered_product(mats: np.ndarray) -> np.ndarray:

@@ -552,7 +552,7 @@ class MonodromySolver(FloquetSolver):
             eig_avg = np.linalg.eigvals(M0b)
             k_avg = math.ceil(float(np.max(np.abs(eig_avg.imag), initial=0.0)) / w)
         min_samples = max(16, 2 * (k_avg + K_eff + 2) + 1)
-        prefixes: dict[tuple[int, int], np.ndarray] = {}
+        intervals: dict[tuple[int, int], np.ndarray] = {}
 
         def first_count(p):
             """A priori count of the first pass: h nu = 2.8 (rtol / 1e-9)^(1/(p+2)).
@@ -626,7 +626,7 @@ class MonodromySolver(FloquetSolver):
                 count = _sample_count(n_steps, m, min_samples) if keep else None
                 if count is None:
                     return transitions(n_steps, m, tol)
-                segs, prefixes[(n_steps, m)] = transitions(n_steps, m, tol, count)
+                segs, intervals[(n_steps, m)] = transitions(n_steps, m, tol, count)
                 return segs
 
             new_run = _sc.refine(recorded, p, n_coarse, m, rtol, max_steps, tried, nu * T,
@@ -661,13 +661,13 @@ class MonodromySolver(FloquetSolver):
                 FloquetAccuracyWarning, stacklevel=5)
         # Liouville: sum ln|mu| = integral of trace A over the period = T trace(A0).
         defect = float(abs(np.sum(run["log_abs"]) - T * np.trace(M0)))
-        prefix = prefixes.get((run["n_steps"], run["m"]))
-        if prefix is None:  # too few steps for the samples: one more pass with enough
+        steps = intervals.get((run["n_steps"], run["m"]))
+        if steps is None:  # too few steps for the samples: one more pass with enough
             count = run["m"] * math.ceil(min_samples / run["m"])
-            _, prefix = transitions(count * math.ceil(run["n_steps"] / count), run["m"], rtol,
-                                    count)
+            _, steps = transitions(count * math.ceil(run["n_steps"] / count), run["m"], rtol,
+                                   count)
         harmonics, orders, closure = self._periodic_harmonics(
-            prefix, (run["log_abs"] + 1j * run["angle"]) / T, run["vectors"])
+            steps, (run["log_abs"] + 1j * run["angle"]) / T, run["vectors"])
         harmonics = harmonics * scale[None, :, None]
         vectors = run["vectors"] * scale[:, None]  # back to x = S z
         vectors = vectors / np.linalg.norm(vectors, axis=0)
@@ -686,16 +686,18 @@ class MonodromySolver(FloquetSolver):
         return (run["log_abs"], run["angle"], vectors, run["n_steps"], info,
                 PeriodicVectors(harmonics, orders))
 
-    def _periodic_harmonics(self, prefix, exponents, vectors):
+    def _periodic_harmonics(self, steps, exponents, vectors):
         """Harmonics of the periodic eigenvectors p_j(t) = exp(-eta_j t) Phi(t, 0) v_j.
 
-        ``prefix`` holds Phi(t_i, 0) at t_i = i T / M, i = 0..M, from the accepted
-        pass of the monodromy (same steps, same accuracy). Returns (harmonics (M, n, n)
-        ordered as ``orders``, orders (M,), the relative closure defect
-        ``max |p_j(T) - p_j(0)|``: the accuracy of the samples, which for a fast-decaying
-        mode is that of the integration amplified by exp((Re eta_max - Re eta_j) T)).
+        ``steps`` holds the transition matrices of the M equal intervals of the period
+        from the accepted pass of the monodromy (same steps, same accuracy); the
+        samples Phi(t_i, 0) v_j at t_i = i T / M, i = 0..M, are propagated from them.
+        Returns (harmonics (M, n, n) ordered as ``orders``, orders (M,), the relative
+        closure defect ``max |p_j(T) - p_j(0)|``: the accuracy of the samples, which
+        for a fast-decaying mode is that of the integration amplified by
+        exp((Re eta_max - Re eta_j) T)).
         """
-        M = prefix.shape[0] - 1
+        M = steps.shape[0]
         times = self.system.period * np.arange(M + 1) / M
         n = vectors.shape[0]
         # A column that is the exact conjugate of the one before, with the conjugate
@@ -705,23 +707,25 @@ class MonodromySolver(FloquetSolver):
         twin[_num.conjugate_twins(vectors, (exponents[1:] == np.conj(exponents[:-1]))
                                   & np.any(vectors[:, :-1].imag != 0, axis=0))] = True
         own = np.nonzero(~twin)[0]
-        v_own = vectors[:, own]
+        k = own.size
+        # Real and imaginary parts side by side: one real (n, n) x (n, 2k) product per
+        # interval.
+        x = np.empty((M + 1, n, 2 * k))
+        x[0, :, :k] = vectors[:, own].real
+        x[0, :, k:] = vectors[:, own].imag
+        for i in range(M):
+            np.matmul(steps[i], x[i], out=x[i + 1])
         with np.errstate(over="ignore", under="ignore"):
-            # Two real (M + 1) n x n products on contiguous copies of the real and
-            # imaginary parts (numpy's matmul is slow on the strided views
-            # vectors.real, vectors.imag, and on a real-complex pair).
-            stacked = prefix.reshape(-1, n)
-            samples = (stacked @ np.ascontiguousarray(v_own.real)
-                       + 1j * (stacked @ np.ascontiguousarray(v_own.imag)))
-            samples = samples.reshape(M + 1, n, own.size) \
+            samples = (x[:, :, :k] + 1j * x[:, :, k:]) \
                 * np.exp(-np.outer(times, exponents[own]))[:, None, :]
+        v_own = vectors[:, own]
         closure = float(np.max(np.linalg.norm(samples[M] - v_own, axis=0)
                                / np.linalg.norm(v_own, axis=0)))
         orders = np.rint(np.fft.fftfreq(M, 1.0 / M)).astype(int)
         harmonics = np.empty((M, n, n), dtype=complex)
         harmonics[:, :, own] = np.fft.fft(samples[:M], axis=0) / M
         pairs = np.nonzero(twin)[0]
-        harmonics[:, :, pairs] = np.conj(harmonics[(-np.arange(M)) % M][:, :, pairs - 1])
+        harmonics[:, :, pairs] = np.conj(harmonics[:, :, pairs - 1][(-np.arange(M)) % M])
         return harmonics, orders, closure
 
     @staticmethod
