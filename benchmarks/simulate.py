@@ -8,6 +8,13 @@ grid (which also checks that simulate's states are the same RK4 states, to round
 Each timing is the best of ``REPEATS`` runs (the machine is shared). Prints wall
 times, the real-time factor and the ratios, then one JSON line of headline figures.
 
+Also, on the helicopter: the CPU cost of one evaluation of the compiled rates (what
+each RK4 stage calls), with the mass matrix solved by the symbolic Cholesky
+factorization (the default) against the former sparse QR solve, best of interleaved
+rounds on batches of states; and the accuracy of the 72-step run against the same
+run at 288 steps per revolution (RK4's error falls 256x from 72 to 288 steps, so the
+finer run is the reference to better than 1 % of the coarse run's error).
+
 Uses ``symrotor.default_helicopter()`` when it exists, else a stand-in of similar
 size (benchmarks/model.py says which). No trim: the run starts from a plausible
 state (zero blade deflections, hover-like inflow and collective).
@@ -32,8 +39,11 @@ from symrotor.dynamics.simulation import simulate  # noqa: E402
 
 FLIGHT_SECONDS = 8.0
 STEPS_PER_REV = 72
+REFERENCE_STEPS_PER_REV = 288
 REPEATS = 3
-TARGET_REALTIME_FACTOR = 20.0
+RATE_ROUNDS = 9
+RATE_BATCH = 1000
+TARGET_REALTIME_FACTOR = 50.0  # issue 18 item 2 (issue 11 asked for 20)
 
 
 def best_of(repeats: int, run):
@@ -60,6 +70,36 @@ def numpy_rk4(rhs, x0, u0, t_grid):
     return np.array(states)
 
 
+def rate_cost_per_evaluation(x0, u0) -> dict:
+    """Best CPU time [us] of one compiled-rates evaluation, per mass solver, measured in
+    interleaved rounds on the same batch of states (one mapped call per round)."""
+    import casadi as ca
+
+    import symrotor
+    from symrotor.core.compile import compiled
+    from symrotor.core.lagrange import MASS_SOLVERS
+    from symrotor.dynamics.simulation import rates_to_compile
+
+    rng = np.random.default_rng(0)
+    states = np.asarray(x0)[:, None] + 1e-2 * rng.standard_normal((len(x0), RATE_BATCH))
+    calls = {}
+    for solver in MASS_SOLVERS:
+        model = symrotor.default_helicopter(mass_solver=solver)
+        # [0]: rates and every output (the first RK4 stage); [1]: the rates alone
+        rates = compiled(rates_to_compile(model)[-1])
+        args = [states, np.tile(np.asarray(u0)[:, None], (1, RATE_BATCH))]
+        if model.f_p is not None:
+            args.append(np.tile(np.asarray(model.parameter_vector)[:, None], (1, RATE_BATCH)))
+        args.append(np.linspace(0.0, 1.0, RATE_BATCH)[None, :])
+        calls[solver] = (rates.map(RATE_BATCH), [ca.DM(a) for a in args], [])
+    for _ in range(RATE_ROUNDS):
+        for mapped, args, times in calls.values():
+            start = time.process_time()
+            mapped(*args)
+            times.append(time.process_time() - start)
+    return {solver: 1e6 * min(times) / RATE_BATCH for solver, (_, _, times) in calls.items()}
+
+
 def main() -> dict:
     model, x0, u0, label = benchmark_model()
     print(f"model: {label}, {model.n_states} states, Omega = {model.rotor_speed:g} rad/s")
@@ -78,6 +118,21 @@ def main() -> dict:
           f"{REPEATS}: {', '.join(f'{w:.3f}' for w in walls)}), {1e6 * wall / n_steps:.0f} us "
           f"per step, {rtf:.1f} x faster than real time (target {TARGET_REALTIME_FACTOR:g})")
 
+    fine = simulate(model, x0, FLIGHT_SECONDS, u0, steps_per_rev=REFERENCE_STEPS_PER_REV,
+                    progress=False)
+    scale = np.max(np.abs(fine.states))
+    on_grid = fine.states[::REFERENCE_STEPS_PER_REV // STEPS_PER_REV]
+    n_common = min(len(on_grid), len(res.states))
+    diff_fine = float(np.max(np.abs(on_grid[:n_common] - res.states[:n_common])) / scale)
+    print(f"RK4 at {STEPS_PER_REV} steps/rev against {REFERENCE_STEPS_PER_REV} steps/rev: "
+          f"largest state difference over the run {diff_fine:.1e} of the largest state")
+    per_eval = {}
+    if "default_helicopter" in label:
+        per_eval = rate_cost_per_evaluation(x0, u0)
+        print("compiled rates, CPU per evaluation (best of interleaved rounds): " + ", ".join(
+            f"{k} mass solve {v:.1f} us" for k, v in per_eval.items())
+            + (f"; Cholesky {per_eval['qr'] / per_eval['cholesky']:.2f}x cheaper"
+               if {"qr", "cholesky"} <= per_eval.keys() else ""))
     rhs = model.rhs_function  # compiled (x, u, t) -> xdot
     wall_ivp, walls_ivp, sol = best_of(REPEATS, lambda: solve_ivp(
         lambda t, x: np.asarray(rhs(x, u0, t)).ravel(), (0.0, FLIGHT_SECONDS), x0,
@@ -104,7 +159,10 @@ def main() -> dict:
                "faster_than_solve_ivp": wall < wall_ivp, "repeats": REPEATS,
                "wall_s_runs": walls, "n_steps": n_steps, "us_per_step": 1e6 * wall / n_steps,
                "numpy_rk4_wall_s": wall_np, "speedup_vs_numpy_rk4": wall_np / wall,
-               "max_state_rel_diff_vs_numpy_rk4": diff_np}
+               "max_state_rel_diff_vs_numpy_rk4": diff_np,
+               "reference_steps_per_rev": REFERENCE_STEPS_PER_REV,
+               "max_state_rel_diff_vs_reference": diff_fine,
+               "rates_cpu_us_per_eval": per_eval}
     print(json.dumps(summary))
     return summary
 

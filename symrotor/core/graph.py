@@ -1,7 +1,8 @@
 """CasADi graph tools: arrange a Function's graph for fast compiled evaluation.
 
 ``flat_function(name, inputs, outputs)`` merges the common subexpressions of an MX graph
-and expands it to flat SX with the linear solves kept as calls; ``inline_call`` calls a
+and expands it to flat SX with the linear solves kept as calls (or, for symmetric
+positive-definite matrices, written out as Cholesky solves); ``inline_call`` calls a
 Function on MX arguments so that such merging can see through it. Compiling the result
 to C and caching it is :mod:`symrotor.core.compile`'s job.
 """
@@ -9,6 +10,8 @@ to C and caching it is :mod:`symrotor.core.compile`'s job.
 from __future__ import annotations
 
 import casadi as ca
+
+from .cholesky import cholesky_solve_function
 
 __all__ = ["flat_function", "inline_call"]
 
@@ -18,17 +21,22 @@ __all__ = ["flat_function", "inline_call"]
 SX_CSE_MAX_INSTRUCTIONS = 20_000
 
 
-def _isolate_linear_solves(outputs: list, inputs: list) -> list:
+def _isolate_linear_solves(outputs: list, inputs: list, spd: bool = False) -> list:
     """``outputs`` with every top-level linear solve ``A \\ b`` moved into its own MX
     Function called as one node (``never_inline``): SX has no linear-solver node, so
     this is what lets the rest of the graph be expanded to SX, while the solve keeps
-    the model's own solver (same plugin, same numbers)."""
+    the model's own solver (same plugin, same numbers). With ``spd`` (every such A is
+    symmetric positive definite) each solve becomes a call of the SX Cholesky solve of
+    its pattern instead, which the expansion inlines."""
     graph = ca.Function("graph", inputs, outputs)
     solves = [graph.instruction_MX(k) for k in range(graph.n_instructions())
               if graph.instruction_id(k) == ca.OP_SOLVE]
     calls = []
     for i, node in enumerate(solves):
         b, A = node.dep(0), node.dep(1)
+        if spd:
+            calls.append(cholesky_solve_function(A.sparsity(), b.size2())(A, b))
+            continue
         b_sym = ca.MX.sym("b", b.sparsity())
         A_sym = ca.MX.sym("A", A.sparsity())
         body = ca.graph_substitute(node, [b, A], [b_sym, A_sym])
@@ -46,7 +54,8 @@ def inline_call(fun: ca.Function, args: list) -> list:
     return fun.call(args)
 
 
-def flat_function(name: str, inputs: list, outputs: list) -> ca.Function:
+def flat_function(name: str, inputs: list, outputs: list, *,
+                  spd_solves: bool = False) -> ca.Function:
     """A Function of MX ``inputs`` -> ``outputs`` arranged for fast evaluation.
 
     Parameters
@@ -58,6 +67,13 @@ def flat_function(name: str, inputs: list, outputs: list) -> ca.Function:
         Only linear solves at the top level of this graph are isolated; one inside a
         called MX Function keeps that Function as one opaque call. Inline such
         Functions first: ``fun.call(args, True, False)``.
+    spd_solves : bool
+        Every linear solve's matrix is symmetric positive definite (e.g. a mass matrix,
+        ``SymbolicModel.spd_linear_solves``): the solves are written out as symbolic
+        Cholesky solves (:func:`symrotor.core.cholesky.cholesky_solve_function`) and
+        inlined, instead of kept as calls of the model's QR solver. For graphs that
+        are evaluated, not differentiated: the QR node's derivatives reuse its
+        factorization, a differentiated symbolic factorization would not.
 
     Returns
     -------
@@ -78,7 +94,8 @@ def flat_function(name: str, inputs: list, outputs: list) -> ca.Function:
     outputs = ca.cse(outputs)
     mx = ca.Function(name, inputs, outputs)
     try:
-        flat = ca.Function(name, inputs, _isolate_linear_solves(outputs, inputs)).expand()
+        flat = ca.Function(name, inputs,
+                           _isolate_linear_solves(outputs, inputs, spd_solves)).expand()
     except RuntimeError:
         return mx
     if flat.n_instructions() <= SX_CSE_MAX_INSTRUCTIONS:

@@ -350,8 +350,10 @@ def transform_frame(model: SymbolicModel, frame: str) -> SymbolicModel:
     f_new = ca.Function(f"{model.name}_f_{frame}", args, [rates], labels, ["xdot"])
     g_new = ca.Function(f"{model.name}_g_{frame}", args, [y], labels, ["y"])
     fields = {"f_p": f_new, "g_p": g_new} if parametric else {"f": f_new, "g": g_new}
+    # the multiblade maps wrap f and g; their linear solves are the same ones
     return model.replace(**fields, state_names=tuple(names), frame=frame, info=info,
-                         state_roles=_frame_roles(model, frame))
+                         state_roles=_frame_roles(model, frame),
+                         spd_linear_solves=model.spd_linear_solves)
 
 
 def convert_states(states, t, *, blades, n_blades: int, rotor_speed: float,

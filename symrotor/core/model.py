@@ -113,6 +113,12 @@ class SymbolicModel:
         compiled library serves every value of p.
     parameters : ModelParameters, optional
         The labelled runtime parameter vector (names, units, defaults, ranges, values).
+    spd_linear_solves : bool
+        Every linear solve ``A \\ b`` in f and g has a symmetric positive-definite A
+        (a mass matrix): the flat rates ``simulate`` evaluates then solve it by a
+        symbolic Cholesky factorization instead of the QR node
+        (``symrotor.core.graph.flat_function``). ``replace`` with a new f, g, f_p or
+        g_p resets it to False unless it is given too.
     """
 
     f: ca.Function
@@ -131,9 +137,13 @@ class SymbolicModel:
     f_p: ca.Function | None = None
     g_p: ca.Function | None = None
     parameters: ModelParameters | None = None
+    spd_linear_solves: bool = False
     _compiled: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
+        if not isinstance(self.spd_linear_solves, bool):
+            raise ValueError(f"spd_linear_solves must be True or False, got "
+                             f"{self.spd_linear_solves!r}")
         self._bind_parameters()
         if self.frame not in FRAMES:
             raise ValueError(f"frame must be one of {FRAMES}, got {self.frame!r}")
@@ -231,6 +241,8 @@ class SymbolicModel:
         g_p would no longer describe it, and the compiled paths that use them would
         silently ignore the new function."""
         given = set(changes)
+        if {"f", "g", "f_p", "g_p"} & given:
+            changes.setdefault("spd_linear_solves", False)  # the new graphs must say so
         if self.f_p is not None and {"f_p", "g_p", "parameters"} & given:
             changes.setdefault("f", None)
             changes.setdefault("g", None)

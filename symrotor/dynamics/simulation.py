@@ -6,7 +6,9 @@ classical fixed-step fourth-order Runge-Kutta scheme on the grid ``t_k = t0 + k 
 
 - the model's rates are compiled to C once per model (:func:`symrotor.compile.compiled`,
   cached on disk) as flat SX graphs: ``f`` and ``g`` inlined, common subexpressions
-  merged, linear solves kept as calls to the model's own solver
+  merged, linear solves kept as calls to the model's own solver, or written out as
+  symbolic Cholesky solves when the model declares them symmetric positive definite
+  (``SymbolicModel.spd_linear_solves``: the helicopter's mass matrix)
   (:func:`symrotor.compile.flat_function`);
 - the first stage ``k1 = f(x_k)`` evaluates ``f`` and ``g`` together, and its outputs are
   the recorded ones at ``t_k``: outputs at almost no extra cost (the point where the run
@@ -338,7 +340,7 @@ def _closed_loop(model: SymbolicModel, plan: _InputPlan):
 
 # Tag of how the flat rate functions are formed from the model (part of their cache key
 # with the model's definition_digest): change it when _fast_model_function changes.
-_RATES_RECIPE = "rates-flat-cse-v1"
+_RATES_RECIPE = "rates-flat-cse-v2"
 
 
 def _rates_label(model: SymbolicModel, output_names: tuple) -> str:
@@ -363,15 +365,17 @@ def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Functi
     if output_names:
         y = inline_call(g, [x, u, *p, t])[0]
         outputs.append(ca.vertcat(*[y[model.output_names.index(n)] for n in output_names]))
-    return flat_function(_rates_label(model, output_names), [x, u, *p, t], outputs)
+    return flat_function(_rates_label(model, output_names), [x, u, *p, t], outputs,
+                         spd_solves=model.spd_linear_solves)
 
 
 def _rates_to_compile(model: SymbolicModel, output_names: tuple) -> DeferredFunction:
     """:func:`_fast_model_function`, deferred and keyed by the model's digest: a warm
     cache then loads it without forming the flat graph."""
     digest = model.definition_digest
+    solves = "cholesky" if model.spd_linear_solves else "qr"
     identity = None if digest is None else (
-        f"{_RATES_RECIPE}:{'|'.join(output_names)}:{digest}")
+        f"{_RATES_RECIPE}:{solves}:{'|'.join(output_names)}:{digest}")
     return DeferredFunction(_rates_label(model, output_names), identity,
                             lambda: _fast_model_function(model, output_names))
 

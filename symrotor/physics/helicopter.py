@@ -12,7 +12,9 @@
   and the tail rotor's uniform inflow ("nu_tr").
 
 Per evaluation the model solves ``M(x, t) wdot = rhs(x, u, t)`` for the body and blade
-accelerations (an MX linear-solve node: exact Jacobians by AD, small compiled code);
+accelerations (an MX linear-solve node: exact Jacobians by AD, small compiled code; the
+mass matrix is symmetric positive definite, so ``simulate``'s flat rates solve it by a
+symbolic Cholesky factorization instead, ``spd_linear_solves``);
 the blade terms are SX Functions (inertia/elasticity/gravity per blade, one per
 aerodynamic station) with their full sparse Jacobians attached, wrapped in one MX
 Function per blade, so their code is generated once.
@@ -111,6 +113,9 @@ class AttitudeHold:
                 self.k_psi * s["psi_f"] + self.k_r * s["r"])
 
 
+#: How ``simulate``'s flat rates solve the mass matrix (``default_helicopter(mass_solver=)``).
+MASS_SOLVERS = ("cholesky", "qr")
+
 OUTPUT_UNITS = {
     "a_x_g": "g", "a_y_g": "g", "a_z_g": "g",
     "p_dot": "rad/s^2", "q_dot": "rad/s^2", "r_dot": "rad/s^2",
@@ -124,7 +129,8 @@ OUTPUT_UNITS = {
 def default_helicopter(config=None, frame: str = "rotating", *, aerodynamics: bool = True,
                        rotor_running: bool = True,
                        stability_augmentation: AttitudeHold | None = None,
-                       damping: bool = True, modes=None, airfoil=None) -> SymbolicModel:
+                       damping: bool = True, modes=None, airfoil=None,
+                       mass_solver: str = "cholesky") -> SymbolicModel:
     """The coupled BO-105-like helicopter (nine fuselage states, elastic blades, inflow).
 
     Parameters
@@ -148,6 +154,12 @@ def default_helicopter(config=None, frame: str = "rotating", *, aerodynamics: bo
         Default ``symrotor.structure.blade_modes(config)``.
     airfoil : optional
         Blade airfoil table (default ``load_airfoil(config.rotor.airfoil)``).
+    mass_solver : {"cholesky", "qr"}
+        How ``simulate``'s flat rates solve the accelerations from the symmetric
+        positive-definite mass matrix: a symbolic Cholesky factorization (default,
+        ``SymbolicModel.spd_linear_solves``) or the QR node of the model's graph (the
+        former solver, for comparison; same results to round-off). The model's
+        graph, and so its Jacobians and trim, always keeps the QR node.
 
     Returns
     -------
@@ -161,6 +173,8 @@ def default_helicopter(config=None, frame: str = "rotating", *, aerodynamics: bo
 
     if frame not in ("rotating", "fixed"):
         raise ValueError(f"frame must be 'rotating' or 'fixed', got {frame!r}")
+    if mass_solver not in MASS_SOLVERS:
+        raise ValueError(f"mass_solver must be one of {MASS_SOLVERS}, got {mass_solver!r}")
     if stability_augmentation is not None and not isinstance(stability_augmentation,
                                                              AttitudeHold):
         raise ValueError("stability_augmentation must be an AttitudeHold or None, got "
@@ -267,7 +281,7 @@ def default_helicopter(config=None, frame: str = "rotating", *, aerodynamics: bo
               "graph_size": {**fun.graph_size(), "fuselage": fus.n_instructions()},
               "aerodynamics": aerodynamics, "rotor_running": rotor_running,
               "power_breakdown": breakdown, "section_flow": flow},
-        name="helicopter")
+        name="helicopter", spd_linear_solves=mass_solver == "cholesky")
     return model.with_frame("fixed") if frame == "fixed" else model
 
 

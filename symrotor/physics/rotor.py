@@ -795,4 +795,4 @@ def isolated_rotor(config=None, *, hub_velocity=(0.0, 0.0, 0.0), advance_ratio=N
               "modes": modes, "inflow": inflow if aerodynamics else "none",
               "hub_velocity": tuple(hub_velocity), "blade_functions": fun,
               "graph_size": fun.graph_size()},
-        name="isolated_rotor")
+        name="isolated_rotor", spd_linear_solves=True)  # the blades' mass matrix
