@@ -41,7 +41,7 @@ FLIGHT_SECONDS = 8.0
 STEPS_PER_REV = 72
 REFERENCE_STEPS_PER_REV = 288
 REPEATS = 3
-RATE_ROUNDS = 9
+RATE_ROUNDS = 5
 RATE_BATCH = 1000
 TARGET_REALTIME_FACTOR = 50.0  # issue 18 item 2 (issue 11 asked for 20)
 
@@ -70,19 +70,21 @@ def numpy_rk4(rhs, x0, u0, t_grid):
     return np.array(states)
 
 
-def rate_cost_per_evaluation(x0, u0) -> dict:
-    """Best CPU time [us] of one compiled-rates evaluation, per mass solver, measured in
-    interleaved rounds on the same batch of states (one mapped call per round)."""
+def per_solver_costs(x0, u0) -> dict:
+    """Per mass solver: best CPU time [us] of one compiled-rates evaluation (one mapped
+    call on a batch of states per round) and of the whole simulation [s], measured in
+    interleaved rounds (the machine is shared: only CPU times of the same rounds
+    compare)."""
     import casadi as ca
 
     import symrotor
     from symrotor.core.compile import compiled
-    from symrotor.core.lagrange import MASS_SOLVERS
     from symrotor.dynamics.simulation import rates_to_compile
+    from symrotor.physics.helicopter import MASS_SOLVERS
 
     rng = np.random.default_rng(0)
     states = np.asarray(x0)[:, None] + 1e-2 * rng.standard_normal((len(x0), RATE_BATCH))
-    calls = {}
+    runs = {}
     for solver in MASS_SOLVERS:
         model = symrotor.default_helicopter(mass_solver=solver)
         # [0]: rates and every output (the first RK4 stage); [1]: the rates alone
@@ -91,13 +93,20 @@ def rate_cost_per_evaluation(x0, u0) -> dict:
         if model.f_p is not None:
             args.append(np.tile(np.asarray(model.parameter_vector)[:, None], (1, RATE_BATCH)))
         args.append(np.linspace(0.0, 1.0, RATE_BATCH)[None, :])
-        calls[solver] = (rates.map(RATE_BATCH), [ca.DM(a) for a in args], [])
+        simulate(model, x0, model.revolution_period, u0, steps_per_rev=STEPS_PER_REV,
+                 progress=False)  # compiles or loads its rates
+        runs[solver] = (model, rates.map(RATE_BATCH), [ca.DM(a) for a in args], [], [])
     for _ in range(RATE_ROUNDS):
-        for mapped, args, times in calls.values():
+        for model, mapped, args, rate_times, sim_times in runs.values():
             start = time.process_time()
             mapped(*args)
-            times.append(time.process_time() - start)
-    return {solver: 1e6 * min(times) / RATE_BATCH for solver, (_, _, times) in calls.items()}
+            rate_times.append(time.process_time() - start)
+            start = time.process_time()
+            simulate(model, x0, FLIGHT_SECONDS, u0, steps_per_rev=STEPS_PER_REV,
+                     progress=False)
+            sim_times.append(time.process_time() - start)
+    return {solver: {"rates_us": 1e6 * min(r) / RATE_BATCH, "simulate_cpu_s": min(sm)}
+            for solver, (_, _, _, r, sm) in runs.items()}
 
 
 def main() -> dict:
@@ -126,13 +135,19 @@ def main() -> dict:
     diff_fine = float(np.max(np.abs(on_grid[:n_common] - res.states[:n_common])) / scale)
     print(f"RK4 at {STEPS_PER_REV} steps/rev against {REFERENCE_STEPS_PER_REV} steps/rev: "
           f"largest state difference over the run {diff_fine:.1e} of the largest state")
-    per_eval = {}
+    per_solver = {}
     if "default_helicopter" in label:
-        per_eval = rate_cost_per_evaluation(x0, u0)
-        print("compiled rates, CPU per evaluation (best of interleaved rounds): " + ", ".join(
-            f"{k} mass solve {v:.1f} us" for k, v in per_eval.items())
-            + (f"; Cholesky {per_eval['qr'] / per_eval['cholesky']:.2f}x cheaper"
-               if {"qr", "cholesky"} <= per_eval.keys() else ""))
+        per_solver = per_solver_costs(x0, u0)
+        for solver, cost in per_solver.items():
+            print(f"mass solve {solver}: compiled rates {cost['rates_us']:.1f} us CPU per "
+                  f"evaluation, {FLIGHT_SECONDS:g} s of flight in {cost['simulate_cpu_s']:.3f} s "
+                  f"CPU ({FLIGHT_SECONDS / cost['simulate_cpu_s']:.1f} x real time), best of "
+                  f"{RATE_ROUNDS} interleaved rounds")
+        if {"qr", "cholesky"} <= per_solver.keys():
+            before, after = per_solver["qr"], per_solver["cholesky"]
+            print(f"Cholesky against the former QR solve: rates "
+                  f"{before['rates_us'] / after['rates_us']:.2f}x, simulation "
+                  f"{before['simulate_cpu_s'] / after['simulate_cpu_s']:.2f}x cheaper")
     rhs = model.rhs_function  # compiled (x, u, t) -> xdot
     wall_ivp, walls_ivp, sol = best_of(REPEATS, lambda: solve_ivp(
         lambda t, x: np.asarray(rhs(x, u0, t)).ravel(), (0.0, FLIGHT_SECONDS), x0,
@@ -162,7 +177,7 @@ def main() -> dict:
                "max_state_rel_diff_vs_numpy_rk4": diff_np,
                "reference_steps_per_rev": REFERENCE_STEPS_PER_REV,
                "max_state_rel_diff_vs_reference": diff_fine,
-               "rates_cpu_us_per_eval": per_eval}
+               "per_mass_solver": per_solver}
     print(json.dumps(summary))
     return summary
 
