@@ -187,7 +187,7 @@ def test_flat_function_keeps_mx_when_expansion_fails(monkeypatch):
     x = ca.MX.sym("x", 2)
     acc = ca.solve(ca.diag(ca.vertcat(2.0, 3.0)) + x[0] ** 2, ca.sin(x), "qr")
     # without isolating the solve, SX has no node for it and expansion fails
-    monkeypatch.setattr(graph, "_isolate_linear_solves", lambda outputs, inputs: outputs)
+    monkeypatch.setattr(graph, "_isolate_linear_solves", lambda outputs, inputs, spd=False: outputs)
     kept = graph.flat_function("flat_probe_kept", [x], [acc])
     assert kept.is_a("MXFunction")
     point = np.array([0.4, -0.9])
