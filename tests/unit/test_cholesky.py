@@ -79,3 +79,39 @@ def test_refuses_a_massless_degree_of_freedom_and_a_non_square_pattern():
         cholesky_solve_function(ca.Sparsity.triplet(2, 2, [0, 1], [0, 0]))
     with pytest.raises(ValueError, match="square"):
         cholesky_solve_function(ca.Sparsity.dense(2, 3))
+
+
+def _two_mass_model(spd: bool):
+    """Two masses on springs with a configuration-dependent SPD mass matrix (a pendulum-
+    like coupling m12 = 0.3 cos(q1 - q2)), its accelerations by a QR solve node."""
+    from symrotor.core.model import SymbolicModel
+
+    x, u, t = ca.MX.sym("x", 4), ca.MX.sym("u", 1), ca.MX.sym("t")
+    q, qd = x[:2], x[2:]
+    c = 0.3 * ca.cos(q[0] - q[1])
+    mass = ca.vertcat(ca.horzcat(2.0, c), ca.horzcat(c, 1.0))
+    rhs = ca.vertcat(-40.0 * q[0] + u[0] * ca.sin(3.0 * t), -25.0 * q[1])
+    xdot = ca.vertcat(qd, ca.solve(mass, rhs, "qr"))
+    f = ca.Function("f", [x, u, t], [xdot])
+    g = ca.Function("g", [x, u, t], [ca.sum1(q)])
+    return SymbolicModel(f, g, ("q1", "q2", "q1_dot", "q2_dot"), ("u",), ("sum_q",),
+                         name="two_masses_spd" if spd else "two_masses",
+                         spd_linear_solves=spd)
+
+
+def test_a_model_declaring_spd_solves_simulates_the_same_states():
+    """simulate's flat rates with the Cholesky solve against the same model with its QR
+    node: the same RK4 states to round-off (1e-12 of the largest state after 400 steps).
+    replace with a new f resets the declaration (the new graph must say so itself)."""
+    from symrotor.dynamics.simulation import simulate
+
+    x0 = np.array([0.1, -0.2, 0.0, 0.3])
+    runs = [simulate(_two_mass_model(spd), x0, 2.0, np.array([1.0]), dt=0.005,
+                     progress=False) for spd in (True, False)]
+    scale = np.abs(runs[1].states).max()
+    assert np.abs(runs[0].states - runs[1].states).max() <= 1e-12 * scale
+    spd_model = _two_mass_model(True)
+    assert spd_model.replace(name="renamed").spd_linear_solves
+    assert not spd_model.replace(f=spd_model.f).spd_linear_solves
+    with pytest.raises(ValueError, match="spd_linear_solves"):
+        spd_model.replace(spd_linear_solves="yes")
