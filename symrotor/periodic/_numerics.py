@@ -172,35 +172,6 @@ def ordered_product(mats: np.ndarray) -> np.ndarray:
     return mats[..., 0, :, :]
 
 
-def segment_products(steps: np.ndarray, n_segments: int, samples: int | None = None):
-    """Transition matrices of ``n_segments`` equal segments from step propagators.
-
-    With ``samples`` (a multiple of n_segments dividing the step count) also the
-    transition matrices from 0 to each of ``samples`` + 1 equally spaced times:
-    returns (segments, prefix) then.
-    """
-    n_steps, n, _ = steps.shape
-    groups_count = samples if samples is not None else n_segments
-    if n_steps % groups_count or groups_count % n_segments:
-        raise ValueError(f"n_steps={n_steps}, n_segments={n_segments}, samples={samples}: "
-                         "need samples | n_steps and n_segments | samples")
-    groups = ordered_product(steps.reshape(groups_count, n_steps // groups_count, n, n))
-    if samples is None:
-        return groups
-    segments = ordered_product(groups.reshape(n_segments, samples // n_segments, n, n))
-    return segments, prefix_products(groups)
-
-
-def prefix_products(groups: np.ndarray) -> np.ndarray:
-    """(q + 1, n, n): I, G_0, G_1 G_0, ..., G_{q-1} ... G_0 of groups (q, n, n)."""
-    q, n, _ = groups.shape
-    out = np.empty((q + 1, n, n))
-    out[0] = np.eye(n)
-    for i in range(q):
-        np.matmul(groups[i], out[i], out=out[i + 1])
-    return out
-
-
 def fold_angle(theta: np.ndarray, snap: float) -> np.ndarray:
     """Angles [rad] folded into (-pi, pi]; within ``snap`` of -pi they become +pi."""
     theta = np.asarray(theta, dtype=float)
