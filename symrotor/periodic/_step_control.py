@@ -53,6 +53,9 @@ KAPPA = 0.15
 TARGET = 0.3
 _GROW_MIN, _GROW_MAX = 1.25, 8.0
 _EPS = float(np.finfo(float).eps)
+# Eigenpair residual, relative to rtol, at which refined eigen-data are accepted: the
+# neglected terms of the refinement stay far below what rtol resolves.
+_REFINED_RTOL = 1e-3
 
 
 def _g(r: float, p: int, q: int) -> float:
@@ -209,13 +212,7 @@ def _assess(segs, R, E, F, m, N, rtol, basis=None) -> dict:
     # With one pair only Phi can be accepted: take its eigenvalues (the first-order
     # changes are the same at Phi and at R), so that accepting it costs no second
     # eigendecomposition.
-    target = segs if F is None else R
-    eig = None
-    if basis is not None and m == 1:
-        # The neglected terms of the refinement stay far below what rtol resolves.
-        eig = _num.refined_eig(target[0], basis, EDGE_SNAP, perturbations, 1e-3 * rtol)
-    if eig is None:
-        eig = _num.lifted_eig(target, EDGE_SNAP, perturbation=perturbations)
+    eig = _eigen_data(segs if F is None else R, basis, perturbations, rtol)
     # Frobenius norms: within sqrt(n) of the 2-norm, and no SVD per pass.
     seg_norms = np.linalg.norm(segs, axis=(1, 2))
     roundoff = _EPS * math.sqrt(N / m) * eig.condition
@@ -236,6 +233,19 @@ def _assess(segs, R, E, F, m, N, rtol, basis=None) -> dict:
     return out
 
 
+def _eigen_data(segments, basis, perturbations, rtol):
+    """Eigen-data of the segment matrices: refined by perturbation theory from
+    ``basis`` (the previous pass's) when there is one segment and the refinement's
+    residuals are within :data:`_REFINED_RTOL` rtol, else by the eigensolver.
+    ``perturbations``: as :func:`_numerics.lifted_eig`'s (None: none)."""
+    if basis is not None and segments.shape[0] == 1:
+        seeds = perturbations if perturbations is not None else (np.zeros_like(segments),)
+        eig = _num.refined_eig(segments[0], basis, EDGE_SNAP, seeds, _REFINED_RTOL * rtol)
+        if eig is not None:
+            return eig
+    return _num.lifted_eig(segments, EDGE_SNAP, perturbation=perturbations)
+
+
 def _finish(run: dict, step: dict, segs: np.ndarray) -> dict:
     """The returned result: the accepted one, else the one with the smaller estimate."""
     choice = step["accept"]
@@ -249,12 +259,7 @@ def _finish(run: dict, step: dict, segs: np.ndarray) -> dict:
     if choice == "R" or step["est_R"] == math.inf:
         eig = step["eig"]
     else:  # Phi accepted after eigen-data of R were taken: those of Phi itself
-        eig = None
-        if step["basis"] is not None and segs.shape[0] == 1:
-            zero = (np.zeros_like(segs),)
-            eig = _num.refined_eig(segs[0], step["basis"], EDGE_SNAP, zero, 1e-3 * step["rtol"])
-        if eig is None:
-            eig = _num.lifted_eig(segs, EDGE_SNAP)
+        eig = _eigen_data(segs, step["basis"], None, step["rtol"])
     run.update(log_abs=eig.log_abs, angle=eig.angle, vectors=eig.vectors,
                error_estimate=min(est, mat * step["amplification"]),
                matrix_error_estimate=mat, extrapolated=choice == "R")

@@ -41,7 +41,7 @@ import scipy.sparse
 from symrotor.core.numpy_call import NumpyCall
 from symrotor.core.results import ResultIO
 
-from ._numerics import fold_angle, ordered_product
+from ._numerics import conjugate_twins, fold_angle, ordered_product
 
 # Bytes of the stacked per-step arrays formed at once (P_k, Q_k and their factors).
 _CHUNK_BYTES = 2**24
@@ -605,20 +605,17 @@ class SampledMonodromy(ParametricMonodromy):
 def _conjugate_pairs(mu: np.ndarray, vectors: np.ndarray, mask: np.ndarray):
     """(indices to march, (k, 2) array of [computed, conjugate] indices) for ``mask``.
 
-    LAPACK returns the eigenpairs of a real matrix as exact conjugates: for a selected
-    exponent whose exact conjugate (value and eigenvector) is the Im > 0 member of a
-    pair, the gradient is the conjugate of that member's, so only one member is
-    marched. Anything not an exact conjugate is marched itself.
+    LAPACK returns the eigenpairs of a real matrix as exact conjugates, the Im > 0
+    member first (:func:`conjugate_twins`): for a selected Im < 0 member the gradient is
+    the conjugate of its twin's, so only the twin is marched. Anything not an exact
+    conjugate is marched itself.
     """
+    second = conjugate_twins(vectors, (mu[1:] == mu[:-1].conj()) & (mu[:-1].imag > 0))
+    second = second[mask[second]]
+    first = second - 1
     march = mask.copy()
-    pairs = []
-    for i in np.flatnonzero(mask & (mu.imag < 0)):
-        same = np.flatnonzero(mu == mu[i].conj())
-        if same.size and np.array_equal(vectors[:, same[0]], vectors[:, i].conj()):
-            j = same[0]
-            march[i], march[j] = False, True
-            pairs.append((j, i))
-    return np.flatnonzero(march), np.array(pairs, dtype=int).reshape(-1, 2)
+    march[first], march[second] = True, False
+    return np.flatnonzero(march), np.stack([first, second], axis=1)
 
 
 def _ordered_sensitivity_product(P: np.ndarray, Q: np.ndarray):
