@@ -602,10 +602,13 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         ev.frozen = counts_start
         z_opt, stats, constraints = solve_round(z_opt, max(max_iter - iterations, 0))
         iterations += int(stats.get("iter_count", 0))
-        frozen_masks = [ev._row_mask(sens.vectors, k) for k, sens in enumerate(ev.at(z_opt))]
+        # the classification needs only the eigenvectors, the same frozen or not: one
+        # evaluation at the solution serves both masks
+        at_solution = ev.at(z_opt)
+        frozen_masks = [ev._row_mask(sens.vectors, k) for k, sens in enumerate(at_solution)]
         ev.frozen = None
         unchanged = all(np.array_equal(m, ev.controller_mask(sens, case)) for m, sens, case
-                        in zip(frozen_masks, ev.at(z_opt), cases, strict=True))
+                        in zip(frozen_masks, at_solution, cases, strict=True))
         success = bool(stats.get("success", False))
         rounds.append(f"{stats.get('return_status')} ({stats.get('iter_count')} iterations"
                       f"{'' if unchanged else ', controller set changed'})")
