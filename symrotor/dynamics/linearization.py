@@ -67,7 +67,10 @@ IGNORABLE_STATES = ("psi_f",)
 #: row of A, B, C, D is within this fraction of the row's largest entry.
 SAMPLE_RTOL = 1e-4
 START_SAMPLES_PER_REV = 48  # first sample count of the doubling (per revolution)
-MAX_SAMPLES_PER_REV = 384  # where the doubling stops (and warns)
+# Where the doubling stops (and warns). The default helicopter needs 2048 (80 kt) to
+# 4096 (140-170 kt) per revolution for SAMPLE_RTOL (README, "Linear models between
+# their samples"); one doubling more is the margin.
+MAX_SAMPLES_PER_REV = 6144
 _MATRIX_LABELS = ("A", "B", "C", "D")
 _METHODS = ("exact", "central")
 _FRAME_TRANSFORMS = ("numeric", "symbolic")
@@ -288,8 +291,9 @@ def linearize(model: SymbolicModel, trim_result, frame: str | None = "fixed", *,
     n_samples : int, optional
         Samples over one period. Default: start at 48 per revolution (at least 16)
         and double until the model is within ``sample_rtol`` of the exact Jacobians
-        midway between the samples (at most 384 per revolution); a given count is
-        checked the same way and a warning says by how much it misses.
+        midway between the samples (at most :data:`MAX_SAMPLES_PER_REV` per
+        revolution); a given count is checked the same way and a warning says by how
+        much it misses.
     sample_rtol : float [-]
         Accuracy between samples, relative to each row's largest entry
         (:data:`SAMPLE_RTOL`).

@@ -12,7 +12,16 @@ The shipped ``symrotor/physics/data/naca23012.npz`` is written by ``scripts/make
 (the procedure and its sources are in the file's ``description``); a measured table in
 the same layout replaces it without code changes (``load_airfoil(path)``).
 
-Interpolation is by CasADi B-splines (cubic, C2), fitted here (``scipy.interpolate``):
+Interpolation is by CasADi tensor B-splines, quintic (C4) in alpha and cubic (C2) in
+Mach, fitted here (``scipy.interpolate``). Quintic in alpha because the linear models
+(``symrotor.dynamics.linearize``) contain the slopes dc/dalpha: for a cubic spline those
+are only C1, so A(t) of a trimmed rotor had a jump of its second derivative at every
+alpha knot a blade station crossed, and its Fourier coefficients decayed like k^-3 (the
+linear model between equispaced samples erred as n^-2: 2e-4 of a row's largest entry at
+3072 samples per revolution at 80 kt); quintic slopes are C3, so the coefficients decay
+like k^-5 and the error as n^-4 (1e-5 at the same count). Mach changes slowly along a
+blade's path and stays cubic. The extra cost of the quintic spline in the compiled rates
+is within the timing noise (benchmarks/simulate.py):
 
 - periodic in alpha: the rows at -pi and pi are one row of a 2 pi periodic spline, so
   values and all spline derivatives agree across the wrap (the blade element code takes
@@ -46,7 +55,8 @@ from symrotor.core.results import atomic_write_bytes
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 COEFFICIENTS = ("cl", "cd", "cm")
-SPLINE_DEGREE = 3  # cubic: C2
+ALPHA_SPLINE_DEGREE = 5  # quintic: C4 values, C3 slopes (module docstring)
+MACH_SPLINE_DEGREE = 3  # cubic: C2
 # Spans of the periodic alpha spline kept beyond -pi and pi (see the module docstring):
 # atan2 overshoots pi by round-off only; 4 spans (2 deg on the shipped grid) is ample.
 PERIODIC_PAD = 4
@@ -58,7 +68,8 @@ _LINEAR_LOOKUP_MAX_KNOTS = 100  # CasADi's default: a linear scan up to 100 knot
 # in degrees and converted, and the table must repeat itself across the wrap.
 _ALPHA_END_ATOL = 1e-9  # [rad]
 _PERIODIC_ATOL = 1e-9  # [-]
-_MIN_POINTS = 4  # a cubic B-spline interpolant needs at least 4 points per direction
+# A B-spline interpolant of degree p needs at least p + 1 points in its direction.
+_MIN_POINTS = {"alpha": ALPHA_SPLINE_DEGREE + 1, "mach": MACH_SPLINE_DEGREE + 1}
 
 
 @dataclass(frozen=True)
@@ -72,8 +83,8 @@ class AirfoilInterpolants:
     coefficients : casadi.Function
         All three at once (outputs ``cl``, ``cd``, ``cm``), sharing one spline evaluation.
     knots : tuple of numpy.ndarray
-        The cubic B-spline's knot vectors in alpha [rad] (periodic, extended by
-        :data:`PERIODIC_PAD` spans) and in Mach (not-a-knot).
+        The B-spline's knot vectors in alpha [rad] (quintic, periodic, extended by
+        :data:`PERIODIC_PAD` spans) and in Mach (cubic, not-a-knot).
     spline_coefficients : numpy.ndarray (n_mach_coef, n_alpha_coef, 3)
         Its coefficients for (cl, cd, cm): with ``knots`` they define the spline for any
         other evaluator (``casadi.Function.bspline`` takes them flattened in C order).
@@ -133,8 +144,8 @@ class AirfoilTable:
             object.__setattr__(self, key, value)
         alpha, mach = self.alpha, self.mach
         for key, grid in (("alpha", alpha), ("mach", mach)):
-            if grid.ndim != 1 or grid.size < _MIN_POINTS:
-                raise ValueError(f"{key} must be a 1-D grid of at least {_MIN_POINTS} "
+            if grid.ndim != 1 or grid.size < _MIN_POINTS[key]:
+                raise ValueError(f"{key} must be a 1-D grid of at least {_MIN_POINTS[key]} "
                                  f"points, got shape {grid.shape}")
             if not np.all(np.isfinite(grid)):
                 raise ValueError(f"{key} must be finite")
@@ -170,11 +181,11 @@ class AirfoilTable:
         stacked = np.stack([getattr(self, key) for key in COEFFICIENTS], axis=-1)
         alpha_knots, alpha_coef = _periodic_spline(self.alpha, stacked, PERIODIC_PAD)
         mach_spline = make_interp_spline(self.mach, np.moveaxis(alpha_coef, 1, 0),
-                                         k=SPLINE_DEGREE, axis=0)  # not-a-knot
+                                         k=MACH_SPLINE_DEGREE, axis=0)  # not-a-knot
         coef = mach_spline.c  # (Mach, alpha, output)
         knots = [alpha_knots.tolist(), mach_spline.t.tolist()]
         opts = {"lookup_mode": [_lookup_mode(alpha_knots), _lookup_mode(mach_spline.t)]}
-        degree = [SPLINE_DEGREE, SPLINE_DEGREE]
+        degree = [ALPHA_SPLINE_DEGREE, MACH_SPLINE_DEGREE]
         alpha = ca.SX.sym("alpha")
         mach = ca.SX.sym("mach")
         mach_clamped = ca.fmin(ca.fmax(mach, float(self.mach[0])), float(self.mach[-1]))
@@ -337,7 +348,7 @@ class AirfoilTable:
 
 
 def _periodic_spline(alpha: np.ndarray, values: np.ndarray, pad: int):
-    """Knots and coefficients of the periodic cubic interpolant of ``values`` over ``alpha``.
+    """Knots and coefficients of the periodic quintic interpolant of ``values`` over ``alpha``.
 
     ``values`` (n_alpha, ...) repeats its first row at the end. The knot sequence of a
     periodic spline repeats the grid with period 2 pi and its coefficients with period
@@ -345,11 +356,11 @@ def _periodic_spline(alpha: np.ndarray, values: np.ndarray, pad: int):
     knots -pi + i h exactly (h = 2 pi / (n_alpha - 1)), so that CasADi accepts them as
     equally spaced.
     """
-    spline = make_interp_spline(alpha, values, k=SPLINE_DEGREE, bc_type="periodic", axis=0)
+    spline = make_interp_spline(alpha, values, k=ALPHA_SPLINE_DEGREE, bc_type="periodic", axis=0)
     n = alpha.size - 1
     period = alpha[-1] - alpha[0]
     k = np.arange(-pad, spline.t.size + pad)
-    i = k - SPLINE_DEGREE  # knot k sits at grid point i (alpha[i] for 0 <= i <= n)
+    i = k - ALPHA_SPLINE_DEGREE  # knot k sits at grid point i (alpha[i] for 0 <= i <= n)
     spacing = np.diff(alpha)
     if np.all(np.abs(spacing - period / n) <= 1e-9 * period / n):
         knots = alpha[0] + i * (period / n)

@@ -59,8 +59,9 @@ def test_functions_are_callable_symbolically_and_differentiable(sym):
     grad = ca.Function("g", [a, m], [ca.jacobian(cl, a), ca.jacobian(f.cd(a, m), m)])
     dcl_da, dcd_dm = (float(v) for v in grad(0.2, 0.5))
     # the data are sin 2a (1 + M) and 1 - cos 2a + M: derivatives 2 cos 2a (1 + M) and 1,
-    # reproduced by the cubic spline to its error h^3/24 max|f''''| = (5 deg)^3 16 ~ 4e-4
-    assert abs(dcl_da - 2 * np.cos(0.4) * 1.5) < 1e-3
+    # reproduced by the quintic alpha spline to its slope error h^5/240 max|f^(6)| =
+    # (5 deg)^5 / 240 * 64 * 1.5 = 2e-6 (tests/validation/test_airfoil_table.py)
+    assert abs(dcl_da - 2 * np.cos(0.4) * 1.5) < 1e-5
     assert abs(dcd_dm - 1.0) < 1e-9  # linear in M: exact
 
 
@@ -157,19 +158,20 @@ def test_uniform_alpha_grid_is_looked_up_directly_and_any_grid_works():
     ends = np.array([-np.pi, np.pi])
     np.testing.assert_allclose(*warped.evaluate(ends, 0.3)[0], atol=1e-12)
     np.testing.assert_allclose(*warped.slopes(ends, 0.3)[0], atol=1e-10)
-    # ... and between the knots follows the data to the cubic-spline error, at most
-    # (5/384) h^4 max|f''''| = (5/384) (0.11)^4 (16 * 1.3) = 4e-5 for the widest span h
+    # ... and between the knots follows the data to the quintic-spline error, at most
+    # (61/46080) h^6 max|f^(6)| = (61/46080) (0.11)^6 (64 * 1.3) = 2e-7 for the widest
+    # span h (the uniform-grid bound with the widest span; the grid is mildly warped)
     between = 0.5 * (alpha[1:] + alpha[:-1])
     h = np.diff(alpha).max()
     np.testing.assert_allclose(warped.evaluate(between, 0.3)[0], np.sin(2 * between) * 1.3,
-                               atol=5 / 384 * h ** 4 * 16 * 1.3)
+                               atol=61 / 46080 * h ** 6 * 64 * 1.3)
 
 
 def test_spline_knots_and_coefficients_rebuild_the_same_function():
     table = small_table()
     f = table.interpolants()
     rebuilt = ca.Function.bspline("again", [k.tolist() for k in f.knots],
-                                  f.spline_coefficients.ravel().tolist(), [3, 3], 3,
+                                  f.spline_coefficients.ravel().tolist(), [5, 3], 3,
                                   {"lookup_mode": ["binary", "binary"]})
     for point in ([0.3, 0.2], [-3.1, 0.85], [np.pi, 0.0]):
         np.testing.assert_allclose(np.asarray(rebuilt(point)).ravel(),

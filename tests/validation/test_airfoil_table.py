@@ -9,8 +9,9 @@ References, each independent of the code under test:
 - closed forms: the Prandtl-Glauert lift slope 6.11 / sqrt(1 - M^2) (Padfield's 23012
   value) with the Kirchhoff factor, Padfield's drag fit, Lock's drag-rise law about the
   23012's drag-divergence Mach number, the flat plate at large angles;
-- the documented generating procedure (scripts/make_airfoil_tables.py) with the
-  classical cubic-spline error bound, and the mean value theorem for the continuity
+- the documented generating procedure (scripts/make_airfoil_tables.py) with the error
+  bound of periodic spline interpolation on a uniform grid (Favard's constants; the
+  interpolant is quintic in alpha), and the mean value theorem for the continuity
   checks, on the interpolant and on the procedure's own blend points.
 
 No tabulated NACA 23012 static lift curve through stall was available for this test (see
@@ -92,47 +93,62 @@ def script():
     return module
 
 
-def fourth_derivative_max(script, mach, alpha):
-    """max|f''''| of the procedure's (cl, cd, cm) over ``alpha`` at ``mach``.
+def sixth_derivative_max(script, mach, alpha):
+    """max|f^(6)| of the procedure's (cl, cd, cm) over ``alpha`` at ``mach``.
 
-    A fourth difference with step h/16 (its own error is O((h/16)^2 f^(6)), a few
-    percent: a factor 1.1 covers it).
+    A sixth central difference with step h/8: its own error is O((h/8)^2 f^(8)), about
+    (h/8)^2 / S^2 ~ 1e-3 relative for the narrowest feature of the procedure (the stall
+    scale S ~ 2 deg), so a factor 1.1 covers it; its round-off, 64 u |f| / (h/8)^6 ~ 1e4,
+    adds at most 1e-11 to a bound (times the factor 61/46080 h^6 = 6e-16 below).
     """
-    step = H_ALPHA / 16
-    f = [np.array(script.section_coefficients(alpha + j * step, mach)) for j in range(-2, 3)]
-    fourth = (f[0] - 4 * f[1] + 6 * f[2] - 4 * f[3] + f[4]) / step ** 4
-    return 1.1 * np.abs(fourth).max(axis=1), f[2]
+    step = H_ALPHA / 8
+    f = [np.array(script.section_coefficients(alpha + j * step, mach)) for j in range(-3, 4)]
+    weights = (1, -6, 15, -20, 15, -6, 1)
+    sixth = sum(w * v for w, v in zip(weights, f, strict=True)) / step ** 6
+    return 1.1 * np.abs(sixth).max(axis=1), f[3]
+
+
+# Error of periodic spline interpolation of odd degree r - 1 with nodes at the knots of a
+# uniform grid of spacing h: |f - s| <= K_r (h / pi)^r max|f^(r)| and |f' - s'| <=
+# K_(r-1) (h / pi)^(r-1) max|f^(r)|, with Favard's constants K_r (for the cubic, r = 4,
+# these are Hall & Meyer's 5/384 and 1/24, J. Approx. Theory 16 (1976) 105-122). The
+# interpolant is quintic in alpha, r = 6: K_6 / pi^6 = 61/46080, K_5 / pi^5 = 1/240.
+VALUE_FACTOR = 61 / 46080
+SLOPE_FACTOR = 1 / 240
 
 
 def spline_bound(script, mach, alpha):
-    """(5/384) h^4 max|f''''| for cl, cd, cm along alpha at a Mach node (Hall & Meyer 1976).
+    """(61/46080) h^6 max|f^(6)| for cl, cd, cm along alpha at a Mach node.
 
-    The bound holds for periodic cubic spline interpolation of a periodic function, with
-    the maximum over the whole period (``alpha`` must cover it); at a Mach node the tensor
-    spline is the 1-D alpha spline of that column.
+    The bound holds for periodic quintic spline interpolation of a periodic function,
+    with the maximum over the whole period (``alpha`` must cover it); at a Mach node the
+    tensor spline is the 1-D alpha spline of that column.
     """
-    f4, values = fourth_derivative_max(script, mach, alpha)
-    return 5 / 384 * H_ALPHA ** 4 * f4, values
+    f6, values = sixth_derivative_max(script, mach, alpha)
+    return VALUE_FACTOR * H_ALPHA ** 6 * f6, values
 
 
-DECAY = 2.0 - np.sqrt(3.0)  # influence of a cubic-spline datum decays by this per knot
+# The influence of a quintic-spline datum decays by this factor per knot: the modulus of
+# the root inside the unit circle nearest to it of the quintic's Euler-Frobenius
+# polynomial z^4 + 26 z^3 + 66 z^2 + 26 z + 1, 0.4306 (the cubic's z^2 + 4 z + 1: 2 - sqrt 3).
+DECAY = float(max(abs(r) for r in np.roots([1, 26, 66, 26, 1]) if abs(r) < 1))
 
 
 def local_spline_bound(script, mach, lo, hi, window_deg=10.0, order=0):
     """Spline error bound on [lo, hi] [rad] from the procedure near it, at a Mach node.
 
-    The error of cubic spline interpolation at a point is set by f'''' within a few knots:
-    the contribution of data k knots away decays like (2 - sqrt 3)^k. So: the bound with
-    max|f''''| over [lo, hi] +- ``window_deg`` plus the global bound times the decay over
-    the window (20 knots: 4e-12). ``order`` 0 is the value bound (5/384 h^4), 1 the slope
-    bound (h^3 / 24, Hall & Meyer 1976).
+    The error of quintic spline interpolation at a point is set by f^(6) within a few
+    knots: the contribution of data k knots away decays like DECAY^k. So: the bound with
+    max|f^(6)| over [lo, hi] +- ``window_deg`` plus the global bound times the decay over
+    the window (20 knots: 5e-8). ``order`` 0 is the value bound (61/46080 h^6), 1 the
+    slope bound (h^5 / 240).
     """
     w = np.radians(window_deg)
     near = np.linspace(lo - w, hi + w, 4001)
-    f4_near = fourth_derivative_max(script, mach, near)[0]
-    f4_all = fourth_derivative_max(script, mach, np.linspace(-np.pi, np.pi, 14401))[0]
-    factor = 5 / 384 * H_ALPHA ** 4 if order == 0 else H_ALPHA ** 3 / 24
-    return factor * (f4_near + f4_all * DECAY ** (w / H_ALPHA))
+    f6_near = sixth_derivative_max(script, mach, near)[0]
+    f6_all = sixth_derivative_max(script, mach, np.linspace(-np.pi, np.pi, 14401))[0]
+    factor = VALUE_FACTOR * H_ALPHA ** 6 if order == 0 else SLOPE_FACTOR * H_ALPHA ** 5
+    return factor * (f6_near + f6_all * DECAY ** (w / H_ALPHA))
 
 
 def test_script_regenerates_the_shipped_table(table, script, tmp_path):
@@ -170,7 +186,8 @@ def test_interpolant_follows_the_procedure_within_the_spline_error(table, script
 
 @pytest.fixture(scope="module")
 def with_derivatives(table):
-    """(alpha [n], mach) -> [cl, cd, cm, d/dalpha x3, d2/dalpha2 x3] of the interpolant."""
+    """(alpha [n], mach) -> [cl, cd, cm, and their d/dalpha, d2/dalpha2, d3/dalpha3] of
+    the interpolant."""
     import casadi as ca
 
     f = table.interpolants().coefficients
@@ -178,7 +195,8 @@ def with_derivatives(table):
     outs = f(a, m)
     d1 = [ca.jacobian(o, a) for o in outs]
     d2 = [ca.jacobian(g, a) for g in d1]
-    fun = ca.Function("f", [a, m], [*outs, *d1, *d2])
+    d3 = [ca.jacobian(g, a) for g in d2]
+    fun = ca.Function("f", [a, m], [*outs, *d1, *d2, *d3])
 
     def evaluate(alpha, mach):
         res = fun.map(alpha.size, "serial")(alpha[None, :], np.full((1, alpha.size), mach))
@@ -192,18 +210,20 @@ def test_values_and_slopes_continuous_everywhere_including_the_wrap(table, with_
                                                                      mach):
     """Mean value theorem on a fine grid of spacing d (including the step across +-pi).
 
-    Along alpha the tensor spline is a cubic spline, so f'' is piecewise linear and its
-    sup is attained at the alpha knots: M2 = max over the knots of |f''| (by AD).
+    Along alpha the tensor spline is a quintic spline, so f'' is a cubic between knots;
+    M2 = max|f''| over the fine grid plus d max|f'''| there (by AD) bounds |f''| between
+    the grid points up to O(d^2 max|f''''|), below 1e-6 of M2 at this d.
     Then |f'(x+d) - f'(x)| <= d M2 and |f(x+d) - f(x)| <= d (max(|f'(x)|, |f'(x+d)|)
     + d M2). A jump of size J in f (or f') at resolution d = 2.5e-4 rad would need
     J <= ~d * 20 (or d * M2) to pass.
     """
-    m2 = [np.abs(s).max() for s in with_derivatives(table.alpha, mach)[6:]]
     d = 2.5e-4
     # the fine grid runs from -pi + d/2 to pi - d/2, then wraps: the last step crosses pi
     alpha = np.arange(-np.pi + d / 2, np.pi, d)
     alpha = np.append(alpha, alpha[0] + 2 * np.pi)  # the neighbour across the wrap
     vals = with_derivatives(alpha, mach)
+    m2 = [np.abs(f2).max() + d * np.abs(f3).max() for f2, f3 in zip(vals[6:9], vals[9:],
+                                                                      strict=True)]
     vals[:6] = [np.append(v[:-1], v[0]) for v in vals[:6]]  # f(x + 2 pi) = f(x) (periodic)
     for j, name in enumerate(("cl", "cd", "cm")):
         v, s = vals[j], vals[3 + j]
@@ -282,7 +302,7 @@ def test_attached_lift_slope_is_prandtl_glauert_with_the_kirchhoff_factor(table,
     derivatives of K(f) and of the trigonometric factors multiply c_l,a = 0 at zero lift.
     The Kirchhoff factor is within 0.2 % of 1 at M <= 0.3 and 5.4 % below it at M = 0.7
     (their fit separates a little at zero lift already at high Mach). Tolerance: the
-    slope error of cubic spline interpolation (``local_spline_bound``).
+    slope error of quintic spline interpolation (``local_spline_bound``).
     """
     rows = {row["mach"]: row for row in published_rows()}
     row = rows[max(mach, 0.3)]
@@ -349,8 +369,8 @@ def test_flat_plate_limits_at_90_deg(table, mach):
     np.testing.assert_allclose(cl, 0.0, atol=1e-12)
     np.testing.assert_allclose(cd, 2.0, atol=1e-12)
     np.testing.assert_allclose(cm, [-0.5, 0.5], atol=1e-12)
-    # between knots (90.25 deg) the closed forms, to the spline error of sin 2a (16 h^4
-    # 5/384 = 1.2e-8): 1e-7
+    # between knots (90.25 deg) the closed forms, to the spline error of sin 2a (64 h^6
+    # 61/46080 = 4e-14) and of the other features (1e-7 covers them)
     a = np.radians(90.25)
     cl, cd, _ = table.evaluate(a, mach)
     np.testing.assert_allclose(cl, np.sin(2 * a), atol=1e-7)
@@ -459,8 +479,9 @@ def test_maximum_lift_against_mach_follows_the_published_static_stall(table, scr
 def test_flat_plate_beyond_the_blend_and_in_reverse_flow(table):
     # Beyond |x| = s_b + 20 deg (s_b <= 22.2 deg at any Mach) the procedure is the flat
     # plate; from 60 deg on, 33 knots or more from any other feature (whose influence on a
-    # periodic cubic spline decays by 2 - sqrt 3 per knot), the interpolant is the spline
-    # of sin 2a alone: error <= (5/384) h^4 16 = 1.2e-8. Hence 1e-7, through 180 deg.
+    # periodic quintic spline decays by DECAY = 0.43 per knot: 0.43^33 = 8e-13), the
+    # interpolant is the spline of sin 2a alone: error <= (61/46080) h^6 64 = 4e-14.
+    # Hence 1e-7, through 180 deg.
     wide = np.radians(np.linspace(60, 180, 500))
     for mach in (0.0, 0.5, 0.9):
         for a in (wide, -wide):
