@@ -8,10 +8,11 @@ re-solved trims, re-linearized on the same samples, whose exponents come from th
 Magnus-6 monodromy with error control (``PeriodicSystem.floquet``, rtol 1e-12): another
 algorithm than the RK4 product differentiated.
 
-Step and tolerance. The airfoil table is a cubic B-spline: its third derivative jumps
-at the knots the blade sections sweep through, so the exponent's third derivative in p
-is rough and central differences converge erratically above h ~ 0.01 m^2 (measured:
-1e-4 relative off at h = 0.05, 4e-5 at 0.01, 4e-8 at 0.0025 and 0.001). At h = 0.001
+Step and tolerance. The airfoil table is a B-spline, cubic in Mach: its third Mach
+derivative jumps at the knots the blade sections sweep through, so the exponent's third
+derivative in p is rough and central differences converge erratically above h ~ 0.01
+m^2 (measured with a table cubic in alpha too: 1e-4 relative off at h = 0.05, 4e-5 at
+0.01, 4e-8 at 0.0025 and 0.001). At h = 0.001
 m^2 the truncation is below 1e-7 relative. The trims end at scaled residuals ~1e-14
 (asserted), which move the exponent by ~1e-12 1/s, i.e. 5e-10 1/s per m^2 over 2h,
 1e-7 of the derivative (~7e-3 1/s per m^2). rtol 1e-5 leaves a margin of 100 over

@@ -15,14 +15,16 @@ What is checked:
   independent check measures (within a factor 3: the reported value is the maximum
   over the midpoints between samples, where trigonometric interpolation errs most, so
   random instants see about as much or less);
-- on the helicopter at 80 kt the reported accuracy is likewise what an independent
-  check at random instants finds, and a warning says so whenever it misses the target;
-  doubling the samples lowers it (the representation converges).
+- on the helicopter at 80, 140 and 170 kt, in both frames, the default sample count
+  meets ``SAMPLE_RTOL`` at random instants (issue 11), without a warning;
+- with a given, too small count the warning says by how much it misses, the reported
+  accuracy is what an independent check at random instants finds, and doubling the
+  samples lowers it (the representation converges).
 
-The helicopter's coefficients are not smooth enough for 1e-4 at a reasonable sample
-count: the innermost blade stations pass through the airfoil's static stall and, at
-140 kt and above, through the reverse-flow circle within a few degrees of azimuth
-(README, "Linear models between their samples").
+The helicopter's coefficients vary fast where the innermost blade stations pass through
+the airfoil's static stall near the reverse-flow circle (within a few degrees of
+azimuth), so the default count grows to 2048-4096 samples per revolution (README,
+"Linear models between their samples").
 """
 
 import warnings
@@ -106,19 +108,46 @@ def test_smooth_model_meets_the_sample_accuracy(smooth_rotor, frame, monkeypatch
     assert measured <= max(3 * system.sample_error, 1e-12)
 
 
+@pytest.fixture(scope="module")
+def helicopter():
+    return default_helicopter()
+
+
 @pytest.mark.slow
-def test_helicopter_reports_its_accuracy_between_samples():
-    model = default_helicopter()
+@pytest.mark.parametrize("knots", [80, 140, 170])
+@pytest.mark.parametrize("frame", ["fixed", "rotating"])
+def test_helicopter_meets_the_sample_accuracy_at_random_instants(helicopter, knots, frame):
+    """Issue 11: with the default sample count, 1e-4 of each row's largest entry at any
+    instant, at 80, 140 and 170 kt, in both frames; no accuracy warning."""
+    tr = trim.trim(helicopter, kts_to_ms(knots))
+    assert tr.converged
+    outputs = ("a_z_g", "p_dot", "q_dot")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message=".*between its")
+        system = linearize(helicopter, tr, frame, outputs=outputs)
+    assert system.sample_error <= SAMPLE_RTOL
+    times = RNG.uniform(0.0, system.period, 9)
+    measured = _row_relative_error(system, helicopter, tr, np.asarray(tr.inputs), times,
+                                   frame)
+    assert measured <= SAMPLE_RTOL
+
+
+@pytest.mark.slow
+def test_helicopter_reports_its_accuracy_between_samples(helicopter):
+    """A given, too small sample count: the warning says by how much, and the reported
+    error is what an independent check at random instants finds; doubling lowers it."""
+    model = helicopter
     tr = trim.trim(model, kts_to_ms(80))
     outputs = ("a_z_g", "p_dot", "q_dot")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        coarse = linearize(model, tr, "fixed", outputs=outputs, n_samples=24)
-        default = linearize(model, tr, "fixed", outputs=outputs)
+        coarse = linearize(model, tr, "fixed", outputs=outputs, n_samples=96)
+        finer = linearize(model, tr, "fixed", outputs=outputs, n_samples=192)
     said = [str(w.message) for w in caught if "between its" in str(w.message)]
-    assert len(said) == sum(s.sample_error > SAMPLE_RTOL for s in (coarse, default))
-    assert default.sample_error < coarse.sample_error  # more samples, closer
+    assert len(said) == sum(s.sample_error > SAMPLE_RTOL for s in (coarse, finer)) == 2
+    assert f"{finer.sample_error:.2g}" in said[1]
+    assert finer.sample_error < coarse.sample_error  # more samples, closer
     u = np.asarray(tr.inputs)
-    times = RNG.uniform(0.0, default.period, 9)
-    measured = _row_relative_error(default, model, tr, u, times, "fixed")
-    assert measured <= 3 * default.sample_error
+    times = RNG.uniform(0.0, finer.period, 9)
+    measured = _row_relative_error(finer, model, tr, u, times, "fixed")
+    assert measured <= 3 * finer.sample_error
