@@ -343,12 +343,23 @@ def linearize(model: SymbolicModel, trim_result, frame: str | None = "fixed", *,
     left_out = [n for i, n in enumerate(model.state_names) if i not in si]
 
     cache: dict[float, tuple] = {}
+    source = model if model_rot is None else model_rot
+    states_at: dict[float, np.ndarray] = {}
+
+    def prefetch_states(times):
+        # The orbit at many times in one call (a harmonic series evaluated per state is
+        # as cheap for a thousand times as for one); matrices() falls back to one time.
+        new = np.array([t for t in times if float(t) not in states_at and float(t) not in cache])
+        if new.size:
+            states_at.update(zip(new.tolist(), orbit_states(trim_result, source, new).T,
+                                 strict=True))
 
     def matrices(t):
         key = float(t)
         if key not in cache:
-            source = model if model_rot is None else model_rot
-            x = orbit_states(trim_result, source, np.array([key]))[:, 0]
+            x = states_at.pop(key, None)
+            if x is None:
+                x = orbit_states(trim_result, source, np.array([key]))[:, 0]
             if method == "exact":
                 A, B, C, D = source.jacobians(x, u_star, key)
             else:
@@ -386,6 +397,9 @@ def linearize(model: SymbolicModel, trim_result, frame: str | None = "fixed", *,
                  revolution_period=(float(model.revolution_period)
                                     if np.isfinite(model.revolution_period) else None))
     while True:
+        # the times from_function and between_samples_error evaluate, by their expressions
+        prefetch_states([i * T / n_samples for i in range(n_samples)]
+                        + [(2 * i + 1) * T / (2 * n_samples) for i in range(n_samples)])
         with warnings.catch_warnings():  # replaced by the measured check below
             warnings.filterwarnings("ignore", message=".*highest harmonic the")
             system = LinearizedSystem.from_function(matrices, T, n_samples, **names)
