@@ -69,6 +69,12 @@ _ROUNDOFF = 1e4 * np.finfo(float).eps
 LIFTED_MAX_DIM = 1024
 #: Largest dimension (2H + 1) n of the Hill matrix the stiff path grows H to.
 HILL_MAX_DIM = 2400
+#: Largest Hill matrix (rows, (2H + 1) n) that ``method="hill"`` builds with its default
+#: truncation H = max(8, 2K + 2): a dense complex eigendecomposition of this size takes
+#: minutes and 1 GB. Linear models of the helicopter keep hundreds of harmonics of A(t)
+#: (README, "Linear models between their samples"), whose default H would need a
+#: Hill matrix of tens of thousands of rows; they are refused with a clear message.
+HILL_DEFAULT_MAX_DIM = 6000
 # h nu of the first pass of the step control at rtol 1e-9 (MonodromySolver).
 _FIRST_THETA = 2.8
 
@@ -752,6 +758,22 @@ class HillSolver(FloquetSolver):
         self.harmonics = None if harmonics is None else check_harmonics(harmonics, "harmonics")
         self.check_convergence = bool(check_convergence)
         self.hill_tol = float(hill_tol)
+        if self.harmonics is None:
+            self._refuse_a_huge_default()
+
+    def _refuse_a_huge_default(self):
+        K, n = self.system.A_coefficients.shape[0] // 2, self.system.n_states
+        H = max(8, 2 * K + 2)
+        rows = (2 * (H + 2 * self.check_convergence) + 1) * n
+        if rows > HILL_DEFAULT_MAX_DIM:
+            from symrotor.core.errors import ValidationError
+
+            raise ValidationError(
+                f"floquet('hill'): the default truncation harmonics = 2K + 2 = {H} (A(t) "
+                f"keeps K = {K} harmonics) needs a Hill matrix of {rows} rows, more than "
+                f"{HILL_DEFAULT_MAX_DIM}; give harmonics=H with (2H + 1) x {n} states "
+                f"below that (H <= {(HILL_DEFAULT_MAX_DIM // n - 1) // 2 - 2}), enough to "
+                "cover the harmonics that matter, or use method='monodromy'")
 
     def solve(self) -> FloquetResult:
         # LAPACK's threads on a few-hundred-row eigenproblem: 7 s instead of
@@ -841,6 +863,11 @@ class StiffHillSolver(HillSolver):
     def __init__(self, system, rtol: float = 1e-9, reason: str = "", steps_tried=()):
         super().__init__(system)
         self.rtol, self.reason, self.steps_tried = float(rtol), reason, list(steps_tried)
+
+    def _refuse_a_huge_default(self):
+        # the monodromy handed over (not the user's choice); the size loop of _solve
+        # stops at HILL_MAX_DIM
+        return None
 
     def _exponent_accuracy(self, exponents, info) -> float:
         """The growth criterion at its largest, rtol max(1/T, max |eta|), or the change seen."""
