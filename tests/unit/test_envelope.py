@@ -113,9 +113,17 @@ def test_stall_margin_against_the_table():
         alphas = np.linspace(0.0, a + np.radians(3.0), 20001)
         cl = table.evaluate(alphas, m)[0]
         assert abs(alphas[np.argmax(cl)] - a) < 2 * (alphas[1] - alphas[0])
-    # c_l,max falls with Mach (Leishman-Beddoes, README): 1.45 / 1.10 / 0.73
-    np.testing.assert_allclose(table.evaluate(stall, mach)[0], [1.447, 1.101, 0.720],
-                               atol=2e-3)
+    # c_l,max falls with Mach (Leishman-Beddoes, README). References: the generating
+    # procedure's first maxima (scripts/make_airfoil_tables.py, section_coefficients on a
+    # 1e-4 deg grid: 1.4492 / 1.1024 / 0.7262) and the largest tabulated value near them
+    # (knots 0.5 deg apart: 1.4410 / 1.0992 / 0.7081). The interpolant passes through the
+    # knots, so its maximum is at least the latter; it may not overshoot the procedure's
+    # peak by more than the knots fall short of it.
+    peak = np.array([1.4492, 1.1024, 0.7262])
+    at_knots = np.array([1.4410, 1.0992, 0.7081])
+    cl_max = table.evaluate(stall, mach)[0]
+    assert np.all(cl_max >= at_knots - 1e-4) and np.all(cl_max <= 2 * peak - at_knots)
+    assert np.all(np.diff(cl_max) < 0)
 
 
 @pytest.mark.slow
