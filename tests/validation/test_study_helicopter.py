@@ -73,7 +73,11 @@ def test_exact_jacobians_equal_central_differences_within_truncation(helicopter)
         exact = model.jacobians(x, u, t)
         scale = np.linalg.norm(model.rhs(x, u, t)) + np.linalg.norm(model.output(x, u, t))
         errors = {}
-        for h in (1e-3, 1e-4):
+        # Steps 2e-4 and 2e-5: at 1e-3 the next term of the expansion (h^4) still shows
+        # where the innermost station's angle of attack is near stall (the thrust row's
+        # inflow column; with the quintic table the error fell only 43x from 1e-3 to 1e-4,
+        # and the Richardson estimate from 6e-4 and 3e-4 was 40 % low).
+        for h in (2e-4, 2e-5):
             fd_h = _central_jacobians(model, x, u, t, h)
             fd_2h = _central_jacobians(model, x, u, t, 2 * h)
             for name, J, a, b in zip("ABCD", exact, fd_h, fd_2h, strict=True):
@@ -84,7 +88,7 @@ def test_exact_jacobians_equal_central_differences_within_truncation(helicopter)
                 assert err >= 0.7 * richardson - roundoff, (name, t, h, err, richardson)
                 errors[name, h] = err
         for name in "ABCD":
-            ratio = errors[name, 1e-3] / errors[name, 1e-4]
+            ratio = errors[name, 2e-4] / errors[name, 2e-5]
             assert 50 < ratio < 200, (name, t, ratio)  # second order: 10^2
 
 

@@ -296,10 +296,11 @@ def test_neutral_power_items_reproduce_the_trim_without_them():
     loss or fin blockage give the trim of the model before those items existed.
 
     Reference: the 80 kt trim computed by the code of commit a12215c (the model before
-    issues 13 and 14, data file beside this test). The neutral values leave the equations as
-    they were (the items drop out of the expression graph), so the same solver from
-    the same start lands on the same iterate; 1e-8 deg is what the issue asks, far
-    below the solver's scaled tolerance of 1e-8 on the residuals."""
+    issues 13 and 14, data file beside this test), its airfoil interpolant patched to the
+    quintic-in-alpha spline of today's table (the data file says so). The neutral values
+    leave the equations as they were (the items drop out of the expression graph), so the
+    same solver from the same start lands on the same iterate; 1e-8 deg is what the issue
+    asks, far below the solver's scaled tolerance of 1e-8 on the residuals."""
     ref = json.loads(BEFORE_ISSUE_13.read_text())
     from symrotor.physics.params import load_config
 
