@@ -46,6 +46,7 @@ max(1, |z_j|)``; their truncation error is O(h^2 f'''), their round-off
 from __future__ import annotations
 
 import dataclasses
+import os
 import warnings
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -71,6 +72,9 @@ START_SAMPLES_PER_REV = 48  # first sample count of the doubling (per revolution
 # 4096 (140-170 kt) per revolution for SAMPLE_RTOL (README, "Linear models between
 # their samples"); one doubling more is the margin.
 MAX_SAMPLES_PER_REV = 6144
+#: Threads of the mapped Jacobian evaluation (CasADi ``map(..., "thread", n)``).
+JACOBIAN_THREADS = max(1, min(2, os.cpu_count() or 1))
+_EVALUATION_CHUNK = 256  # times per mapped call (bounded memory; Ctrl-C between chunks)
 _MATRIX_LABELS = ("A", "B", "C", "D")
 _METHODS = ("exact", "central")
 _FRAME_TRANSFORMS = ("numeric", "symbolic")
@@ -230,31 +234,54 @@ def _central_jacobians(model, x, u, t, step):
     return J_f[:, :nx], J_f[:, nx:], J_g[:, :nx], J_g[:, nx:]
 
 
-def _mbc_state_map(model: SymbolicModel, t: float):
-    """``P(t)`` and ``dP/dt`` with ``x_rot = P z_fixed`` (module docstring)."""
+def _mbc_state_maps(model: SymbolicModel, times):
+    """``P(t)`` and ``dP/dt`` with ``x_rot = P z_fixed`` (module docstring) at each of
+    ``times`` [s]: two arrays (len(times), n, n)."""
     from symrotor.core.mbc import mbc_matrices
 
     omega = float(model.rotor_speed)
-    t1, t2, t3 = mbc_matrices(model.n_blades, omega * t)
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    t1, t2, t3 = mbc_matrices(model.n_blades, omega * times)  # (len(times), N, N) each
     n = model.n_states
-    P, P_dot = np.eye(n), np.zeros((n, n))
+    P = np.broadcast_to(np.eye(n), (times.size, n, n)).copy()
+    P_dot = np.zeros((times.size, n, n))
     for coord in model.blades:
-        pos = list(coord.position)
-        P[np.ix_(pos, pos)] = t1
-        P_dot[np.ix_(pos, pos)] = omega * t2  # d T1/dt = Omega T2
+        pos = np.asarray(coord.position)[:, None], np.asarray(coord.position)[None, :]
+        P[:, pos[0], pos[1]] = t1
+        P_dot[:, pos[0], pos[1]] = omega * t2  # d T1/dt = Omega T2
         if coord.velocity is not None:
-            vel = list(coord.velocity)
-            P[np.ix_(vel, vel)] = t1
-            P[np.ix_(vel, pos)] = omega * t2
-            P_dot[np.ix_(vel, vel)] = omega * t2
-            P_dot[np.ix_(vel, pos)] = omega**2 * t3  # d (Omega T2)/dt = Omega^2 T3
+            vel = np.asarray(coord.velocity)[:, None], np.asarray(coord.velocity)[None, :]
+            P[:, vel[0], vel[1]] = t1
+            P[:, vel[0], pos[1]] = omega * t2
+            P_dot[:, vel[0], vel[1]] = omega * t2
+            P_dot[:, vel[0], pos[1]] = omega**2 * t3  # d (Omega T2)/dt = Omega^2 T3
     return P, P_dot
 
 
-def _to_fixed_jacobians(model_rot: SymbolicModel, A, B, C, D, t: float):
-    P, P_dot = _mbc_state_map(model_rot, t)
+def _to_fixed_jacobians(model_rot: SymbolicModel, A, B, C, D, t):
+    """Rotating-frame Jacobians at ``t`` [s] in multiblade coordinates; ``t`` may be an
+    array of times with A, B, C, D stacked along a first axis of that length."""
+    P, P_dot = _mbc_state_maps(model_rot, t)
+    if np.ndim(t) == 0:
+        P, P_dot = P[0], P_dot[0]
     solve = np.linalg.solve
     return solve(P, A @ P - P_dot), solve(P, B), C @ P, D
+
+
+def _exact_jacobians(model: SymbolicModel, states, inputs, times):
+    """The compiled Jacobians (A, B, C, D) at the columns of ``states`` (n, len(times)),
+    each stacked (len(times), rows, cols): one mapped call of ``jacobian_function`` over
+    the times, on up to :data:`JACOBIAN_THREADS` threads."""
+    count = times.size
+    mapped = model.jacobian_function.map(count, "thread", JACOBIAN_THREADS)
+    out = mapped(states, np.repeat(np.asarray(inputs, float)[:, None], count, axis=1),
+                 times[None, :])
+    stacks = []
+    for matrix in out:  # horizontally concatenated: (rows, cols * count)
+        arr = np.asarray(matrix, dtype=float)
+        rows = arr.shape[0]
+        stacks.append(arr.reshape(rows, count, arr.shape[1] // count).transpose(1, 0, 2))
+    return tuple(stacks)
 
 
 def fixed_frame_variation(model_rot: SymbolicModel, dA, t: float) -> np.ndarray:
@@ -264,7 +291,7 @@ def fixed_frame_variation(model_rot: SymbolicModel, dA, t: float) -> np.ndarray:
     ``linearize`` (numeric transform), so a change of A that leaves P alone (e.g. a
     derivative with respect to a model parameter) maps as ``P^-1 dA P``.
     """
-    P, _ = _mbc_state_map(model_rot, t)
+    P = _mbc_state_maps(model_rot, t)[0][0]
     return np.linalg.solve(P, np.asarray(dA) @ P)
 
 
@@ -344,31 +371,29 @@ def linearize(model: SymbolicModel, trim_result, frame: str | None = "fixed", *,
 
     cache: dict[float, tuple] = {}
     source = model if model_rot is None else model_rot
-    states_at: dict[float, np.ndarray] = {}
 
-    def prefetch_states(times):
-        # The orbit at many times in one call (a harmonic series evaluated per state is
-        # as cheap for a thousand times as for one); matrices() falls back to one time.
-        new = np.array([t for t in times if float(t) not in states_at and float(t) not in cache])
-        if new.size:
-            states_at.update(zip(new.tolist(), orbit_states(trim_result, source, new).T,
-                                 strict=True))
+    def evaluate(times):
+        # Many times at once: the orbit's harmonic series and the mapped Jacobian call
+        # cost little more for a chunk of times than for one.
+        new = [t for t in dict.fromkeys(float(t) for t in times) if t not in cache]
+        for start in range(0, len(new), _EVALUATION_CHUNK):
+            chunk = np.array(new[start:start + _EVALUATION_CHUNK])
+            x = orbit_states(trim_result, source, chunk)
+            if method == "exact":
+                A, B, C, D = _exact_jacobians(source, x, u_star, chunk)
+            else:
+                A, B, C, D = (np.stack(m) for m in zip(*(
+                    _central_jacobians(source, x[:, k], u_star, t, step)
+                    for k, t in enumerate(chunk)), strict=True))
+            if model_rot is not None:
+                A, B, C, D = _to_fixed_jacobians(model_rot, A, B, C, D, chunk)
+            for k, t in enumerate(chunk.tolist()):
+                cache[t] = (A[k][np.ix_(si, si)], B[k][np.ix_(si, ui)],
+                            C[k][np.ix_(oi, si)], D[k][np.ix_(oi, ui)])
 
     def matrices(t):
-        key = float(t)
-        if key not in cache:
-            x = states_at.pop(key, None)
-            if x is None:
-                x = orbit_states(trim_result, source, np.array([key]))[:, 0]
-            if method == "exact":
-                A, B, C, D = source.jacobians(x, u_star, key)
-            else:
-                A, B, C, D = _central_jacobians(source, x, u_star, key, step)
-            if model_rot is not None:
-                A, B, C, D = _to_fixed_jacobians(model_rot, A, B, C, D, key)
-            cache[key] = (A[np.ix_(si, si)], B[np.ix_(si, ui)], C[np.ix_(oi, si)],
-                          D[np.ix_(oi, ui)])
-        return cache[key]
+        evaluate([t])
+        return cache[float(t)]
 
     t_rev = model.revolution_period if np.isfinite(model.revolution_period) else T
     aliased = _outputs_not_repeating(matrices, T) if T < t_rev else ()
@@ -398,8 +423,8 @@ def linearize(model: SymbolicModel, trim_result, frame: str | None = "fixed", *,
                                     if np.isfinite(model.revolution_period) else None))
     while True:
         # the times from_function and between_samples_error evaluate, by their expressions
-        prefetch_states([i * T / n_samples for i in range(n_samples)]
-                        + [(2 * i + 1) * T / (2 * n_samples) for i in range(n_samples)])
+        evaluate([i * T / n_samples for i in range(n_samples)]
+                 + [(2 * i + 1) * T / (2 * n_samples) for i in range(n_samples)])
         with warnings.catch_warnings():  # replaced by the measured check below
             warnings.filterwarnings("ignore", message=".*highest harmonic the")
             system = LinearizedSystem.from_function(matrices, T, n_samples, **names)
