@@ -284,14 +284,17 @@ def _exact_jacobians(model: SymbolicModel, states, inputs, times):
     return tuple(stacks)
 
 
-def fixed_frame_variation(model_rot: SymbolicModel, dA, t: float) -> np.ndarray:
+def fixed_frame_variation(model_rot: SymbolicModel, dA, t) -> np.ndarray:
     """A change dA of a rotating-frame state matrix at time t [s] in multiblade coordinates.
 
     The fixed-frame A is ``P^-1 (A P - P')`` with the multiblade map P(t) of
     ``linearize`` (numeric transform), so a change of A that leaves P alone (e.g. a
-    derivative with respect to a model parameter) maps as ``P^-1 dA P``.
+    derivative with respect to a model parameter) maps as ``P^-1 dA P``. ``t`` may be an
+    array of times with dA stacked along a first axis of that length.
     """
-    P = _mbc_state_maps(model_rot, t)[0][0]
+    P = _mbc_state_maps(model_rot, t)[0]
+    if np.ndim(t) == 0:
+        P = P[0]
     return np.linalg.solve(P, np.asarray(dA) @ P)
 
 
