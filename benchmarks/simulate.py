@@ -13,7 +13,10 @@ each RK4 stage calls), with the mass matrix solved by the symbolic Cholesky
 factorization (the default) against the former sparse QR solve, best of interleaved
 rounds on batches of states; and the accuracy of the 72-step run against the same
 run at 288 steps per revolution (RK4's error falls 256x from 72 to 288 steps, so the
-finer run is the reference to better than 1 % of the coarse run's error).
+finer run is the reference to better than 1 % of the coarse run's error); and the
+fixed-step eighth-order Dormand-Prince scheme (``method="dop853"``) at its default 16
+steps per revolution against the same reference and RK4, by CPU time of interleaved
+rounds.
 
 Uses ``symrotor.default_helicopter()`` when it exists, else a stand-in of similar
 size (benchmarks/model.py says which). No trim: the run starts from a plausible
@@ -35,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from model import benchmark_model  # noqa: E402  (sibling benchmark script)
 
 from symrotor.core.compile import cache_info  # noqa: E402
-from symrotor.dynamics.simulation import simulate  # noqa: E402
+from symrotor.dynamics.simulation import DEFAULT_STEPS_PER_REV, simulate  # noqa: E402
 
 FLIGHT_SECONDS = 8.0
 STEPS_PER_REV = 72
@@ -135,6 +138,26 @@ def main() -> dict:
     diff_fine = float(np.max(np.abs(on_grid[:n_common] - res.states[:n_common])) / scale)
     print(f"RK4 at {STEPS_PER_REV} steps/rev against {REFERENCE_STEPS_PER_REV} steps/rev: "
           f"largest state difference over the run {diff_fine:.1e} of the largest state")
+    # The eighth-order Dormand-Prince scheme at its default step count: fewer evaluations
+    # (12 x 16 = 192 per revolution against RK4's 4 x 72 = 288) for the same accuracy
+    # against the same reference; CPU times of interleaved rounds (the machine is shared).
+    n_dop = DEFAULT_STEPS_PER_REV["dop853"]
+    dop = simulate(model, x0, FLIGHT_SECONDS, u0, method="dop853", progress=False)
+    on_dop = fine.states[::REFERENCE_STEPS_PER_REV // n_dop]
+    n_common = min(len(on_dop), len(dop.states))
+    diff_dop = float(np.max(np.abs(on_dop[:n_common] - dop.states[:n_common])) / scale)
+    cpu = {"rk4": [], "dop853": []}
+    for _ in range(REPEATS):
+        for method in cpu:
+            start = time.process_time()
+            simulate(model, x0, FLIGHT_SECONDS, u0, method=method, progress=False)
+            cpu[method].append(time.process_time() - start)
+    cpu_rk4, cpu_dop = min(cpu["rk4"]), min(cpu["dop853"])
+    print(f"dop853 at {n_dop} steps/rev: largest state difference against {REFERENCE_STEPS_PER_REV}"
+          f" steps/rev {diff_dop:.1e} of the largest state (RK4 at {STEPS_PER_REV}: "
+          f"{diff_fine:.1e}); CPU {cpu_dop:.3f} s against RK4's {cpu_rk4:.3f} s "
+          f"({cpu_rk4 / cpu_dop:.2f}x), {FLIGHT_SECONDS / cpu_dop:.1f} x real time by CPU "
+          f"(RK4 {FLIGHT_SECONDS / cpu_rk4:.1f} x), best of {REPEATS} interleaved rounds")
     per_solver = {}
     if "default_helicopter" in label:
         per_solver = per_solver_costs(x0, u0)
@@ -177,7 +200,12 @@ def main() -> dict:
                "max_state_rel_diff_vs_numpy_rk4": diff_np,
                "reference_steps_per_rev": REFERENCE_STEPS_PER_REV,
                "max_state_rel_diff_vs_reference": diff_fine,
-               "per_mass_solver": per_solver}
+               "per_mass_solver": per_solver,
+               "dop853": {"steps_per_rev": n_dop, "max_state_rel_diff_vs_reference": diff_dop,
+                          "cpu_s": cpu_dop, "rk4_cpu_s": cpu_rk4,
+                          "speedup_vs_rk4_cpu": cpu_rk4 / cpu_dop,
+                          "realtime_factor_cpu": FLIGHT_SECONDS / cpu_dop,
+                          "as_accurate_as_rk4": diff_dop <= diff_fine}}
     print(json.dumps(summary))
     return summary
 

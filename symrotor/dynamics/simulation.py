@@ -1,8 +1,12 @@
 """Nonlinear time marching of a :class:`~symrotor.model.SymbolicModel`.
 
-``simulate(model, x0, t_final, inputs)`` integrates ``x' = f(x, u, t)`` with the
-classical fixed-step fourth-order Runge-Kutta scheme on the grid ``t_k = t0 + k h``
-(the last step shortened to land on ``t_final``). How it is made fast:
+``simulate(model, x0, t_final, inputs)`` integrates ``x' = f(x, u, t)`` with a
+fixed-step explicit Runge-Kutta scheme on the grid ``t_k = t0 + k h`` (the last step
+shortened to land on ``t_final``): the classical fourth-order scheme (``method="rk4"``,
+72 steps per revolution by default), or the eighth-order solution of Dormand and
+Prince's 8(5,3) pair at a fixed step (``method="dop853"``, 12 stages, 16 steps per
+revolution by default: as accurate as RK4 at 72 on the default helicopter with 2/3 of
+its evaluations; benchmarks/simulate.py). How it is made fast:
 
 - the model's rates are compiled to C once per model (:func:`symrotor.compile.compiled`,
   cached on disk) as flat SX graphs: ``f`` and ``g`` inlined, common subexpressions
@@ -55,11 +59,71 @@ from symrotor.core.numpy_call import NumpyCall
 from symrotor.core.results import ResultIO
 
 __all__ = ["FeedbackLaw", "STEPS_PER_REV", "SimulationError", "SimulationResult",
+           "ExplicitRungeKutta", "RUNGE_KUTTA_SCHEMES", "DEFAULT_STEPS_PER_REV",
            "rates_to_compile", "simulate"]
 
 #: Fixed Runge-Kutta steps per rotor revolution of every simulation by default (5 deg of
 #: azimuth; the study, the T-matrix identification and the nonlinear closed loop use it).
 STEPS_PER_REV = 72
+
+
+@dataclass(frozen=True)
+class ExplicitRungeKutta:
+    """An explicit Runge-Kutta scheme by its Butcher tableau (c, A, b).
+
+    Attributes
+    ----------
+    name : str
+    c : tuple of float
+        Stage times as fractions of the step (c[0] = 0).
+    a : tuple of tuple of float
+        Stage weights, row i has the i weights of the earlier stages.
+    b : tuple of float
+        Weights of the step.
+    order : int
+    source : str
+    """
+
+    name: str
+    c: tuple
+    a: tuple
+    b: tuple
+    order: int
+    source: str
+
+    @property
+    def stage_times(self) -> tuple:
+        """The distinct stage times (fractions of the step), in order of first use."""
+        return tuple(dict.fromkeys(self.c))
+
+
+def _dormand_prince_8() -> ExplicitRungeKutta:
+    # The coefficients of Hairer's DOP853 (E. Hairer, S. P. Norsett, G. Wanner, Solving
+    # Ordinary Differential Equations I, 2nd ed., Springer 1993, sec. II.5 and its code
+    # dop853.f), as scipy ships them (scipy.integrate._ivp.dop853_coefficients, the
+    # table behind scipy's DOP853): the 12 stages of the eighth-order solution.
+    from scipy.integrate._ivp import dop853_coefficients as dop
+
+    n = dop.N_STAGES
+    return ExplicitRungeKutta(
+        "dop853", tuple(float(v) for v in dop.C[:n]),
+        tuple(tuple(float(v) for v in dop.A[i, :i]) for i in range(n)),
+        tuple(float(v) for v in dop.B), 8,
+        "Dormand & Prince 8(5,3), eighth-order solution (Hairer, Norsett & Wanner 1993)")
+
+
+#: The fixed-step schemes of :func:`simulate` by ``method`` name.
+RUNGE_KUTTA_SCHEMES = {
+    "rk4": ExplicitRungeKutta("rk4", (0.0, 0.5, 0.5, 1.0), ((), (0.5,), (0.0, 0.5),
+                                                            (0.0, 0.0, 1.0)),
+                              (1 / 6, 1 / 3, 1 / 3, 1 / 6), 4, "classical Runge-Kutta"),
+    "dop853": _dormand_prince_8(),
+}
+#: Steps per revolution of each scheme by default: RK4's 72 (5 deg), and for DOP853 the
+#: count at which it is as accurate on the default helicopter (benchmarks/simulate.py:
+#: 5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against RK4 at
+#: 288 steps per revolution).
+DEFAULT_STEPS_PER_REV = {"rk4": STEPS_PER_REV, "dop853": 16}
 
 #: Steps per chunk (one compiled call) for models without a rotor.
 CHUNK_STEPS_NO_ROTOR = 256
@@ -147,7 +211,7 @@ class SimulationResult(ResultIO):
         ``"finished"`` or ``"non-finite state"`` / ``"integrator failure"``.
     message : str
     method : str
-        ``"rk4"`` or ``"cvodes"``.
+        ``"rk4"``, ``"dop853"`` or ``"cvodes"``.
     step : float [s]
         Nominal time step (output spacing).
     model_name : str
@@ -394,7 +458,7 @@ _rates_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 def _model_rates(model: SymbolicModel, *selections: tuple) -> list:
     """:func:`_fast_model_function` compiled for each output selection, once per model
     whatever the inputs or feedback law of a run (they are assembled around it in
-    :func:`_rk4_chunk`), so a new law or gain does not need the C compiler. A model
+    :func:`_rk_chunk`), so a new law or gain does not need the C compiler. A model
     with runtime parameters gets the library of its structure at its p."""
     per_model = _rates_cache.setdefault(model, {})
     missing = list(dict.fromkeys(s for s in selections if s not in per_model))
@@ -405,19 +469,21 @@ def _model_rates(model: SymbolicModel, *selections: tuple) -> list:
     return [per_model[s] for s in selections]
 
 
-def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
-    """(chunk, record_stage): chunk (X0, D) -> (X, Y, U) runs ``n_steps`` RK4 steps;
-    record_stage is (X, t, u_base) -> (Xdot, y, u).
+def _rk_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
+              scheme: ExplicitRungeKutta):
+    """(chunk, record_stage): chunk (X0, D) -> (X, Y, U) runs ``n_steps`` steps of
+    ``scheme``; record_stage is (X, t, u_base) -> (Xdot, y, u).
 
-    Column k of D is [t_k, h_k, u_base(t_k), u_base(t_k + h_k/2), u_base(t_k + h_k)];
-    column k of X is the state at t_k + h_k, columns k of Y and U the outputs and inputs
-    at t_k: the first stage k1 = f(x_k) evaluates f and g together (outputs at almost no
-    extra cost), the other three only f and the outputs a feedback law measures.
+    Column k of D is [t_k, h_k, u_base(t_k + c h_k) for each distinct stage time c of
+    the scheme]; column k of X is the state at t_k + h_k, columns k of Y and U the
+    outputs and inputs at t_k: the first stage k1 = f(x_k) evaluates f and g together
+    (outputs at almost no extra cost), the other stages only f and the outputs a
+    feedback law measures.
 
     The chunk is a CasADi ``mapaccum`` evaluated by CasADi's virtual machine around the
     compiled model functions: on the default helicopter it ran within 4% of the same
-    chunk compiled to C (70 against 68 us per step, measured side by side), and the C
-    compiler then runs once per model instead of once per input kind, feedback law
+    chunk compiled to C (70 against 68 us per RK4 step, measured side by side), and the
+    C compiler then runs once per model instead of once per input kind, feedback law
     and gain.
     """
     law = plan.function if plan.kind == "feedback" else None
@@ -432,30 +498,35 @@ def _rk4_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
         measured)
     rate_stage = ca.Function("rate_stage", inputs, [rate])
     nu = model.n_inputs
+    times = scheme.stage_times
     X = ca.MX.sym("X", n_aug)
-    d = ca.MX.sym("d", 2 + 3 * nu)
+    d = ca.MX.sym("d", 2 + len(times) * nu)
     t, h = d[0], d[1]
-    u0, u_half, u1 = d[2:2 + nu], d[2 + nu:2 + 2 * nu], d[2 + 2 * nu:]
+    u_at = {c: d[2 + j * nu:2 + (j + 1) * nu] for j, c in enumerate(times)}
     # inlined: each level of MX Function calls costs the virtual machine ~2 us a call
-    k1, y, u = record_stage.call([X, t, u0], True, False)
-    k2, = rate_stage.call([X + h / 2 * k1, t + h / 2, u_half], True, False)
-    k3, = rate_stage.call([X + h / 2 * k2, t + h / 2, u_half], True, False)
-    k4, = rate_stage.call([X + h * k3, t + h, u1], True, False)
-    X_next = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    step = ca.Function("rk4_step", [X, d], [X_next, y, u])
+    k1, y, u = record_stage.call([X, t, u_at[scheme.c[0]]], True, False)
+    stages = [k1]
+    for c, row in zip(scheme.c[1:], scheme.a[1:], strict=True):
+        x_stage = X + h * sum(w * k for w, k in zip(row, stages, strict=True) if w != 0.0)
+        k_i, = rate_stage.call([x_stage, t + c * h, u_at[c]], True, False)
+        stages.append(k_i)
+    X_next = X + h * sum(w * k for w, k in zip(scheme.b, stages, strict=True) if w != 0.0)
+    step = ca.Function(f"{scheme.name}_step", [X, d], [X_next, y, u])
     label = re.sub(r"\W", "_", model.name)
-    return step.mapaccum(f"sim_{label}_{plan.kind}_rk4x{n_steps}", n_steps), record_stage
+    return (step.mapaccum(f"sim_{label}_{plan.kind}_{scheme.name}x{n_steps}", n_steps),
+            record_stage)
 
 
 _chunk_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _cached_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int):
+def _cached_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
+                  scheme: ExplicitRungeKutta):
     # Keep the plan's function object in the value so that its id stays unique.
     per_model = _chunk_cache.setdefault(model, {})
-    key = (*plan.key, n_steps)
+    key = (*plan.key, n_steps, scheme.name)
     if key not in per_model:
-        per_model[key] = (_rk4_chunk(model, plan, n_steps), plan.function)
+        per_model[key] = (_rk_chunk(model, plan, n_steps, scheme), plan.function)
     return per_model[key][0]
 
 
@@ -507,7 +578,7 @@ def _time_grid(model, t0, t_final, steps_per_rev, dt):
 
 
 def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float = 0.0,
-             steps_per_rev: int = STEPS_PER_REV, dt: float | None = None, method: str = "rk4",
+             steps_per_rev: int | None = None, dt: float | None = None, method: str = "rk4",
              progress: bool | None = None, rtol: float = 1e-8,
              atol: float = 1e-10) -> SimulationResult:
     """Integrate the model from ``x0`` at ``t0`` to ``t_final``.
@@ -524,13 +595,18 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
         ``t -> u``, a Python callable ``u(t)`` (slow: called at every stage time)
         or a :class:`FeedbackLaw`. None means zero inputs.
     t0 : float [s]
-    steps_per_rev : int
-        Steps per rotor revolution (used when ``dt`` is None and the model has a rotor).
+    steps_per_rev : int, optional
+        Steps per rotor revolution (used when ``dt`` is None and the model has a rotor);
+        default :data:`DEFAULT_STEPS_PER_REV` of the method (72 for ``"rk4"``, 16 for
+        ``"dop853"``; CVODES records its outputs on the RK4 grid).
     dt : float or None [s]
         Fixed step; required for a model without a rotor.
-    method : {"rk4", "cvodes"}
-        Compiled fixed-step RK4 (default), or CASADI's CVODES (BDF, variable step,
-        output on the same grid; not with a Python-callable input).
+    method : {"rk4", "dop853", "cvodes"}
+        Compiled fixed-step RK4 (default); the fixed-step eighth-order Dormand-Prince
+        scheme (:data:`RUNGE_KUTTA_SCHEMES`; fewer evaluations for the same accuracy,
+        but outputs only at its 16 step starts per revolution: keep RK4 where outputs are
+        analysed harmonically); or CASADI's CVODES (BDF, variable step, output on the
+        same grid; not with a Python-callable input).
     progress : bool or None
         Progress lines on stderr: True always (every couple of seconds), None only
         for runs longer than a couple of seconds, False never.
@@ -552,8 +628,11 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     """
     if not isinstance(model, SymbolicModel):
         raise ValueError(f"model must be a SymbolicModel, got {type(model).__name__}")
-    if method not in ("rk4", "cvodes"):
-        raise ValueError(f"method must be 'rk4' or 'cvodes', got {method!r}")
+    if method not in (*RUNGE_KUTTA_SCHEMES, "cvodes"):
+        raise ValueError(f"method must be one of {[*RUNGE_KUTTA_SCHEMES, 'cvodes']}, got "
+                         f"{method!r}")
+    if steps_per_rev is None:
+        steps_per_rev = DEFAULT_STEPS_PER_REV.get(method, STEPS_PER_REV)
     x0 = np.asarray(x0, dtype=float).reshape(-1)
     if x0.size != model.n_states:
         raise ValueError(f"x0 has {x0.size} entries, the model has {model.n_states} states "
@@ -584,8 +663,9 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     # Runge-Kutta stage); the point where the run stops gets one more evaluation.
     history_X = [X0[:, None]]
     history_Y, history_U, times = [], [], []
-    if method == "rk4":
-        advance, rate_record = _rk4_advance(model, plan, chunk_steps)
+    if method in RUNGE_KUTTA_SCHEMES:
+        advance, rate_record = _rk_advance(model, plan, chunk_steps,
+                                           RUNGE_KUTTA_SCHEMES[method])
     else:
         rate, record, n_aug = _closed_loop(model, plan)
         advance = _cvodes_advance(model, plan, rate, record, n_aug, rtol, atol)
@@ -661,14 +741,15 @@ def _stage_inputs(plan: _InputPlan, model: SymbolicModel, times: np.ndarray) -> 
     return np.repeat(plan.base[:, None], times.size, axis=1)
 
 
-def _rk4_advance(model, plan, chunk_steps):
+def _rk_advance(model, plan, chunk_steps, scheme: ExplicitRungeKutta):
     """(advance, rate_record): advance(X, starts, steps) -> (X at the step ends, outputs
     and inputs at the step starts) over one chunk."""
-    fun, rate_record = _cached_chunk(model, plan, chunk_steps)
+    fun, rate_record = _cached_chunk(model, plan, chunk_steps, scheme)
     # Evaluate on preallocated numpy buffers: converting the chunk's results from
     # casadi.DM to numpy took ~8% of a helicopter run.
     n = chunk_steps
     call = NumpyCall(fun)
+    fractions = scheme.stage_times
 
     def advance(X, starts, steps):
         count = starts.size
@@ -676,10 +757,11 @@ def _rk4_advance(model, plan, chunk_steps):
         pad = n - count
         t_pad = np.concatenate([starts, np.full(pad, starts[-1] + steps[-1])])
         h_pad = np.concatenate([steps, np.zeros(pad)])
-        stage_times = np.concatenate([t_pad, t_pad + h_pad / 2, t_pad + h_pad])
+        stage_times = np.concatenate([t_pad + c * h_pad for c in fractions])
         base = _stage_inputs(plan, model, stage_times)
         results = call(np.reshape(X, (-1, 1)),
-                       np.vstack([t_pad, h_pad, base[:, :n], base[:, n:2 * n], base[:, 2 * n:]]))
+                       np.vstack([t_pad, h_pad] + [base[:, j * n:(j + 1) * n]
+                                                   for j in range(len(fractions))]))
         return tuple(res[:, :count].copy() for res in results)
 
     return advance, rate_record

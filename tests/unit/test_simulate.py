@@ -1,6 +1,8 @@
 """Nonlinear simulation: RK4 order and accuracy against closed forms, inputs of every kind,
 closed loop with a feedback law, bad input, non-finite states, save/load."""
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -256,3 +258,45 @@ def test_warm_cache_loads_the_rates_without_forming_them(monkeypatch):
     again = oscillator(3.0, 0.1, name="osc_deferred")
     res = simulate(again, [1.0, 0.0], 1.0, 0.0, dt=0.01, progress=False)
     assert built == [] and np.all(np.isfinite(res.states))
+
+
+def test_dop853_is_eighth_order():
+    """The fixed-step Dormand-Prince scheme against the closed form cos t: error ratio
+    2^8 = 256 on halving the step, up to the O(h^9) remainder. The largest error over 64 s
+    (not the end value, which a phase and an amplitude error can cancel); steps large
+    enough that round-off (~1e-16 a step, 512 steps) stays 1e3 below the error."""
+    model = oscillator()
+    errors = []
+    for dt in (0.5, 0.25, 0.125):
+        res = simulate(model, [1.0, 0.0], 64.0, [0.0], dt=dt, method="dop853")
+        errors.append(np.abs(res.state("q") - np.cos(res.t)).max())
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    np.testing.assert_allclose(orders, 8.0, atol=0.3)
+
+
+def test_dop853_integrates_a_polynomial_in_time_exactly():
+    """x' = sum_k t^k / k!, k <= 7: the eighth-order scheme's quadrature is exact for
+    polynomials of degree 7 (Butcher's order conditions b . c^k = 1 / (k + 1)), so one
+    step of 1 s lands on sum_k 1 / (k + 1)! to round-off."""
+    x, u, t = ca.SX.sym("x"), ca.SX.sym("u", 0), ca.SX.sym("t")
+    rate = sum(t**k / math.factorial(k) for k in range(8))
+    model = SymbolicModel(ca.Function("f", [x, u, t], [rate]),
+                          ca.Function("g", [x, u, t], [x]), ("x",), (), ("x",), name="poly")
+    res = simulate(model, [0.0], 1.0, None, dt=1.0, method="dop853")
+    exact = sum(1.0 / math.factorial(k + 1) for k in range(8))
+    assert res.state("x")[-1] == pytest.approx(exact, abs=1e-14)
+    assert res.method == "dop853"
+
+
+def test_dop853_rotor_model_uses_its_default_steps_and_matches_rk4_finely():
+    """Mathieu rotor model: DOP853 at its default 16 steps per revolution against RK4 at
+    720 (RK4's own error there: (a^0.5 h Omega)^4 ~ 1e-10 relative per revolution)."""
+    from symrotor.dynamics.simulation import DEFAULT_STEPS_PER_REV
+
+    model = mathieu()
+    span = 5 * model.revolution_period
+    fine = simulate(model, [1.0, 0.0], span, None, steps_per_rev=720)
+    res = simulate(model, [1.0, 0.0], span, None, method="dop853")
+    assert res.t.size == 5 * DEFAULT_STEPS_PER_REV["dop853"] + 1
+    np.testing.assert_allclose(res.states[-1], fine.states[-1], rtol=0,
+                               atol=1e-6 * np.abs(fine.states).max())
