@@ -59,7 +59,7 @@ from symrotor.core.model import SymbolicModel
 from symrotor.periodic.system import PeriodicSystem
 
 __all__ = ["linearize", "LinearizedSystem", "Orbit", "PeriodicOrbit", "orbit_period",
-           "fixed_frame_variation",
+           "fixed_frame_variation", "JACOBIAN_THREADS", "MAX_SAMPLES_PER_REV",
            "orbit_states", "IGNORABLE_STATES", "SAMPLE_RTOL", "SampleError",
            "between_samples_error"]
 
