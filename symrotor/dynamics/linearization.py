@@ -37,6 +37,11 @@ matrices to round-off, without the fixed-frame model's own compile (about a minu
 the default helicopter). ``frame_transform="symbolic"`` differentiates the model
 rewritten by :func:`symrotor.mbc.transform_frame` instead (the cross-check).
 
+Evaluation. The times of a sample level (its samples and the midpoints that check it)
+are evaluated together: the orbit once for all of them, the compiled Jacobians in chunks
+of one mapped call (CasADi ``map`` on :data:`JACOBIAN_THREADS` threads), the multiblade
+transform as one batched solve; the matrices are those of one call per time.
+
 Finite differences (``method="central"``) are available for comparison: central
 differences of the compiled right-hand side and outputs, step ``h_j = step *
 max(1, |z_j|)``; their truncation error is O(h^2 f'''), their round-off
