@@ -112,13 +112,33 @@ def _dormand_prince_8() -> ExplicitRungeKutta:
         "Dormand & Prince 8(5,3), eighth-order solution (Hairer, Norsett & Wanner 1993)")
 
 
+def _classical_rk4() -> ExplicitRungeKutta:
+    return ExplicitRungeKutta("rk4", (0.0, 0.5, 0.5, 1.0),
+                              ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
+                              (1 / 6, 1 / 3, 1 / 3, 1 / 6), 4, "classical Runge-Kutta")
+
+
+class _SchemesByName(Mapping):
+    """Schemes by name, each built on first use (the DOP853 table imports
+    scipy.integrate, 0.4 s, which ``import symrotor`` should not pay)."""
+
+    def __init__(self, factories):
+        self._factories, self._built = dict(factories), {}
+
+    def __getitem__(self, name):
+        if name not in self._built:
+            self._built[name] = self._factories[name]()
+        return self._built[name]
+
+    def __iter__(self):
+        return iter(self._factories)
+
+    def __len__(self):
+        return len(self._factories)
+
+
 #: The fixed-step schemes of :func:`simulate` by ``method`` name.
-RUNGE_KUTTA_SCHEMES = {
-    "rk4": ExplicitRungeKutta("rk4", (0.0, 0.5, 0.5, 1.0), ((), (0.5,), (0.0, 0.5),
-                                                            (0.0, 0.0, 1.0)),
-                              (1 / 6, 1 / 3, 1 / 3, 1 / 6), 4, "classical Runge-Kutta"),
-    "dop853": _dormand_prince_8(),
-}
+RUNGE_KUTTA_SCHEMES = _SchemesByName({"rk4": _classical_rk4, "dop853": _dormand_prince_8})
 #: Steps per revolution of each scheme by default: RK4's 72 (5 deg), and for DOP853 the
 #: count at which it is as accurate on the default helicopter (benchmarks/simulate.py:
 #: 5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against RK4 at
