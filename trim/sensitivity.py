@@ -173,8 +173,8 @@ def floquet_sensitivities(model, result: TrimResult, parameters, frame: str = "f
         [1/s per parameter unit], ``parameters`` the values of the named parameters;
         and the linear model at p.
     """
+    from symrotor.core.numpy_call import map_over_points
     from symrotor.dynamics.linearization import (
-        JACOBIAN_THREADS,
         fixed_frame_variation,
         linearize,
         orbit_states,
@@ -197,15 +197,11 @@ def floquet_sensitivities(model, result: TrimResult, parameters, frame: str = "f
     times = np.arange(n_s) * T / n_s
     x_star = orbit_states(result, model, times)
     samples = np.empty((len(columns), n_s, len(keep), len(keep)))
-    # all samples in one mapped call per parameter (threads as linearize's Jacobians)
-    mapped = jac_dir.map(n_s, "thread", JACOBIAN_THREADS)
-    repeat = lambda v: np.repeat(np.asarray(v, dtype=float).reshape(-1, 1), n_s, axis=1)
-    n = model.n_states
     for k, j in enumerate(columns):
         d_orbit = problem.hb.states(dc[:, j], times)
-        d_a = np.asarray(mapped(x_star, repeat(result.inputs), repeat(p0), times[None, :],
-                                d_orbit, repeat(du[:, j]), repeat(np.eye(p0.size)[j])))
-        d_a = d_a.reshape(n, n_s, n).transpose(1, 0, 2)  # (samples, n, n)
+        # all samples in one mapped call (threads as linearize's Jacobians)
+        d_a, = map_over_points(jac_dir, n_s, (x_star, result.inputs, p0, times[None, :],
+                                              d_orbit, du[:, j], np.eye(p0.size)[j]))
         if frame == "fixed":
             d_a = fixed_frame_variation(model, d_a, times)
         samples[k] = d_a[:, keep][:, :, keep]

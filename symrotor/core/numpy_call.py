@@ -3,13 +3,19 @@
 Converting large ``casadi.DM`` results to numpy goes element by element through
 Python lists (for the tuner's mapped node functions it cost more than the
 evaluation itself); ``Function.buffer`` lets the Function read and write numpy
-memory directly.
+memory directly. :func:`map_over_points` evaluates a Function at many points in one
+mapped call.
 """
 
 from __future__ import annotations
 
+import os
+
 import casadi as ca
 import numpy as np
+
+#: Threads of a mapped evaluation over many points (CasADi ``map(..., "thread", n)``).
+MAP_THREADS = max(1, min(2, os.cpu_count() or 1))
 
 
 class NumpyCall:
@@ -55,3 +61,34 @@ class NumpyCall:
             raise RuntimeError(f"evaluation of {self.fun.name()} failed "
                                f"(code {self._buffer.ret()})")
         return self.results
+
+
+def map_over_points(fun: ca.Function, count: int, args, threads: int = MAP_THREADS):
+    """``fun`` at ``count`` points in one mapped call (CasADi ``map`` on ``threads``).
+
+    Parameters
+    ----------
+    fun : casadi.Function
+    count : int
+        Number of points.
+    args : sequence of array_like
+        One per input of ``fun``: an array (rows, count), a column per point, or a
+        scalar / 1-D array, the same at every point.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        One (count, rows, cols) array per output: the output at each point.
+    """
+    columns = []
+    for arg in args:
+        arr = np.asarray(arg, dtype=float)
+        columns.append(arr if arr.ndim == 2 and arr.shape[1] == count and count > 1
+                       else np.repeat(arr.reshape(-1, 1), count, axis=1))
+    out = fun.map(count, "thread", threads)(*columns)
+    out = out if isinstance(out, (tuple, list)) else [out]
+    stacks = []
+    for matrix in out:  # horizontally concatenated: (rows, cols * count)
+        arr = np.asarray(matrix, dtype=float)
+        stacks.append(arr.reshape(arr.shape[0], count, -1).transpose(1, 0, 2))
+    return tuple(stacks)

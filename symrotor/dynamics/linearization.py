@@ -51,7 +51,6 @@ max(1, |z_j|)``; their truncation error is O(h^2 f'''), their round-off
 from __future__ import annotations
 
 import dataclasses
-import os
 import warnings
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -61,6 +60,7 @@ import numpy as np
 from symrotor.core.checks import name_indices
 from symrotor.core.flight import FlightCondition
 from symrotor.core.model import SymbolicModel
+from symrotor.core.numpy_call import MAP_THREADS, map_over_points
 from symrotor.periodic.system import PeriodicSystem
 
 __all__ = ["linearize", "LinearizedSystem", "Orbit", "PeriodicOrbit", "orbit_period",
@@ -73,12 +73,12 @@ IGNORABLE_STATES = ("psi_f",)
 #: row of A, B, C, D is within this fraction of the row's largest entry.
 SAMPLE_RTOL = 1e-4
 START_SAMPLES_PER_REV = 48  # first sample count of the doubling (per revolution)
-# Where the doubling stops (and warns). The default helicopter needs 2048 (80 kt) to
-# 4096 (140-170 kt) per revolution for SAMPLE_RTOL (README, "Linear models between
-# their samples"); one doubling more is the margin.
+# Where the doubling stops (and warns). The default helicopter needs 1536 per revolution
+# for SAMPLE_RTOL at 80-170 kt (README, "Linear models between their samples"); two
+# doublings more are the margin.
 MAX_SAMPLES_PER_REV = 6144
-#: Threads of the mapped Jacobian evaluation (CasADi ``map(..., "thread", n)``).
-JACOBIAN_THREADS = max(1, min(2, os.cpu_count() or 1))
+#: Threads of the mapped Jacobian evaluation (:data:`symrotor.core.numpy_call.MAP_THREADS`).
+JACOBIAN_THREADS = MAP_THREADS
 _EVALUATION_CHUNK = 256  # times per mapped call (bounded memory; Ctrl-C between chunks)
 _MATRIX_LABELS = ("A", "B", "C", "D")
 _METHODS = ("exact", "central")
@@ -239,13 +239,13 @@ def _central_jacobians(model, x, u, t, step):
     return J_f[:, :nx], J_f[:, nx:], J_g[:, :nx], J_g[:, nx:]
 
 
-def _mbc_state_maps(model: SymbolicModel, times):
-    """``P(t)`` and ``dP/dt`` with ``x_rot = P z_fixed`` (module docstring) at each of
-    ``times`` [s]: two arrays (len(times), n, n)."""
+def _mbc_state_maps(model: SymbolicModel, t):
+    """``P(t)`` and ``dP/dt`` with ``x_rot = P z_fixed`` (module docstring): (n, n) each
+    for one time ``t`` [s], (len(t), n, n) for an array of times."""
     from symrotor.core.mbc import mbc_matrices
 
     omega = float(model.rotor_speed)
-    times = np.atleast_1d(np.asarray(times, dtype=float))
+    times = np.atleast_1d(np.asarray(t, dtype=float))
     t1, t2, t3 = mbc_matrices(model.n_blades, omega * times)  # (len(times), N, N) each
     n = model.n_states
     P = np.broadcast_to(np.eye(n), (times.size, n, n)).copy()
@@ -260,33 +260,22 @@ def _mbc_state_maps(model: SymbolicModel, times):
             P[:, vel[0], pos[1]] = omega * t2
             P_dot[:, vel[0], vel[1]] = omega * t2
             P_dot[:, vel[0], pos[1]] = omega**2 * t3  # d (Omega T2)/dt = Omega^2 T3
-    return P, P_dot
+    return (P[0], P_dot[0]) if np.ndim(t) == 0 else (P, P_dot)
 
 
 def _to_fixed_jacobians(model_rot: SymbolicModel, A, B, C, D, t):
     """Rotating-frame Jacobians at ``t`` [s] in multiblade coordinates; ``t`` may be an
     array of times with A, B, C, D stacked along a first axis of that length."""
     P, P_dot = _mbc_state_maps(model_rot, t)
-    if np.ndim(t) == 0:
-        P, P_dot = P[0], P_dot[0]
     solve = np.linalg.solve
     return solve(P, A @ P - P_dot), solve(P, B), C @ P, D
 
 
 def _exact_jacobians(model: SymbolicModel, states, inputs, times):
     """The compiled Jacobians (A, B, C, D) at the columns of ``states`` (n, len(times)),
-    each stacked (len(times), rows, cols): one mapped call of ``jacobian_function`` over
-    the times, on up to :data:`JACOBIAN_THREADS` threads."""
-    count = times.size
-    mapped = model.jacobian_function.map(count, "thread", JACOBIAN_THREADS)
-    out = mapped(states, np.repeat(np.asarray(inputs, float)[:, None], count, axis=1),
-                 times[None, :])
-    stacks = []
-    for matrix in out:  # horizontally concatenated: (rows, cols * count)
-        arr = np.asarray(matrix, dtype=float)
-        rows = arr.shape[0]
-        stacks.append(arr.reshape(rows, count, arr.shape[1] // count).transpose(1, 0, 2))
-    return tuple(stacks)
+    each stacked (len(times), rows, cols), in one mapped call."""
+    return map_over_points(model.jacobian_function, times.size,
+                           (states, inputs, times[None, :]), JACOBIAN_THREADS)
 
 
 def fixed_frame_variation(model_rot: SymbolicModel, dA, t) -> np.ndarray:
@@ -298,8 +287,6 @@ def fixed_frame_variation(model_rot: SymbolicModel, dA, t) -> np.ndarray:
     array of times with dA stacked along a first axis of that length.
     """
     P = _mbc_state_maps(model_rot, t)[0]
-    if np.ndim(t) == 0:
-        P = P[0]
     return np.linalg.solve(P, np.asarray(dA) @ P)
 
 
