@@ -761,9 +761,13 @@ class HillSolver(FloquetSolver):
         if self.harmonics is None:
             self._refuse_a_huge_default()
 
+    def _default_harmonics(self) -> int:
+        """The default truncation H = max(8, 2K + 2) for A(t)'s K harmonics."""
+        return max(8, 2 * (self.system.A_coefficients.shape[0] // 2) + 2)
+
     def _refuse_a_huge_default(self):
         K, n = self.system.A_coefficients.shape[0] // 2, self.system.n_states
-        H = max(8, 2 * K + 2)
+        H = self._default_harmonics()
         rows = (2 * (H + 2 * self.check_convergence) + 1) * n
         if rows > HILL_DEFAULT_MAX_DIM:
             from symrotor.core.errors import ValidationError
@@ -808,7 +812,7 @@ class HillSolver(FloquetSolver):
 
     def _solve(self):
         K = self.system.A_coefficients.shape[0] // 2
-        H = max(8, 2 * K + 2) if self.harmonics is None else self.harmonics
+        H = self._default_harmonics() if self.harmonics is None else self.harmonics
         log_abs, angle, v0, lam, blocks = self._hill_once(H)
         change = None
         if self.check_convergence and K > 0:
@@ -880,7 +884,7 @@ class StiffHillSolver(HillSolver):
         system = self.system
         T, w, n = system.period, system.omega, system.n_states
         K = system.A_coefficients.shape[0] // 2
-        H = max(8, 2 * K + 2)
+        H = self._default_harmonics()
         while True:
             log_abs, angle, v0, lam, blocks = self._hill_once(H)
             if K == 0:  # block-diagonal Hill matrix: its eigenvalues are exact
