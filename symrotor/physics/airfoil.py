@@ -18,7 +18,7 @@ Mach, fitted here (``scipy.interpolate``). Quintic in alpha because the linear m
 are only C1, so A(t) of a trimmed rotor had a jump of its second derivative at every
 alpha knot a blade station crossed, and its Fourier coefficients decayed like k^-3 (the
 linear model between equispaced samples erred as n^-2: 2e-4 of a row's largest entry at
-3072 samples per revolution at 80 kt); quintic slopes are C3, so the coefficients decay
+1536 samples per revolution at 80 kt); quintic slopes are C3, so the coefficients decay
 like k^-5 and the error as n^-4 (1e-5 at the same count). Mach changes slowly along a
 blade's path and stays cubic. The extra cost of the quintic spline in the compiled rates
 is within the timing noise (benchmarks/simulate.py):

@@ -23,7 +23,7 @@ What is checked:
 
 The helicopter's coefficients vary fast where the innermost blade stations pass through
 the airfoil's static stall near the reverse-flow circle (within a few degrees of
-azimuth), so the default count grows to 2048-4096 samples per revolution (README,
+azimuth), so the default count grows to 1536 samples per revolution (README,
 "Linear models between their samples").
 """
 
