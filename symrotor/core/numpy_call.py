@@ -90,5 +90,7 @@ def map_over_points(fun: ca.Function, count: int, args, threads: int = MAP_THREA
     stacks = []
     for matrix in out:  # horizontally concatenated: (rows, cols * count)
         arr = np.asarray(matrix, dtype=float)
-        stacks.append(arr.reshape(arr.shape[0], count, -1).transpose(1, 0, 2))
+        # explicit widths: an empty output (no rows) has no width to infer
+        stacks.append(arr.reshape(arr.shape[0], count, arr.shape[1] // count)
+                      .transpose(1, 0, 2))
     return tuple(stacks)
