@@ -30,7 +30,6 @@ Lemma 4.1), with scaling and squaring when alpha is too large for degree 20.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
@@ -61,42 +60,9 @@ def _basis(times: np.ndarray, omega: float, K: int) -> np.ndarray:
     return np.concatenate([np.ones((times.size, 1)), np.cos(phase), np.sin(phase)], axis=1)
 
 
-class MagnusCoefficients(NamedTuple):
-    """A(t)'s Fourier coefficients prepared for the Magnus steps (:func:`prepare`).
-
-    ``coefficients`` (1 + 2K, n*n): rows M0 - s I, Mc_1..Mc_K, Ms_1..Ms_K [1/s], with
-    ``shift`` s [1/s] the mean of M0's diagonal.
-    """
-
-    coefficients: np.ndarray
-    shift: float
-
-
-def prepare(coefficients: np.ndarray) -> MagnusCoefficients:
-    """The coefficients with the mean of the diagonal taken out of the constant part.
-
-    s I commutes with A(t): every step exponent holds s h I, whose exponential is the
-    scalar exp(s h). It is taken out of the exponents (the Taylor degree follows their
-    norm, of which a well-damped system's -s h is a large part: the easy system of
-    benchmarks/floquet.py runs degree 8 instead of 12 at its returned count) and put
-    back on the products by :func:`segment_transitions`.
-    """
-    n = int(round(math.sqrt(coefficients.shape[1])))
-    shift = float(np.trace(coefficients[0].reshape(n, n))) / n
-    shifted = coefficients.copy()
-    shifted[0, ::n + 1] -= shift
-    return MagnusCoefficients(shifted, shift)
-
-
-def magnus_omegas(coefficients, omega: float, K: int, t_start: np.ndarray,
+def magnus_omegas(coefficients: np.ndarray, omega: float, K: int, t_start: np.ndarray,
                   h: float, n: int) -> np.ndarray:
-    """Magnus exponents Omega_k (len(t_start), n, n) of the steps [t_k, t_k + h].
-
-    ``coefficients``: from :func:`trig_basis_coefficients` (the exponents of A(t)), or
-    :func:`prepare`'s result (those of A(t) - s I).
-    """
-    if isinstance(coefficients, MagnusCoefficients):
-        coefficients = coefficients.coefficients
+    """Magnus exponents Omega_k (len(t_start), n, n) of the steps [t_k, t_k + h]."""
     nk = t_start.size
     times = (t_start[:, None] + h * NODES[None, :]).ravel()
     basis = _basis(times, omega, K).reshape(nk, 3, -1)  # (nk, node, basis)
@@ -188,8 +154,8 @@ def segment_transitions(coefficients: np.ndarray, omega: float, K: int, period: 
 
     Parameters
     ----------
-    coefficients : ndarray (1 + 2K, n*n) or MagnusCoefficients
-        From :func:`trig_basis_coefficients` [1/s], or :func:`prepare`'s result.
+    coefficients : ndarray (1 + 2K, n*n)
+        From :func:`trig_basis_coefficients` [1/s].
     omega : float [rad/s]
     K : int
     period : float [s]
@@ -205,18 +171,9 @@ def segment_transitions(coefficients: np.ndarray, omega: float, K: int, period: 
     """
     from ._numerics import grouped_transitions
 
-    prepared = (coefficients if isinstance(coefficients, MagnusCoefficients)
-                else prepare(coefficients))
-    n = int(round(math.sqrt(prepared.coefficients.shape[1])))
+    n = int(round(math.sqrt(coefficients.shape[1])))
     h = period / n_steps
-    out = grouped_transitions(
-        lambda start, stop: expm_taylor(magnus_omegas(prepared, omega, K,
+    return grouped_transitions(
+        lambda start, stop: expm_taylor(magnus_omegas(coefficients, omega, K,
                                                       h * np.arange(start, stop), h, n), tol),
         n, n_steps, n_segments, max(1, _CHUNK_BYTES // (8 * n * n)), samples)
-    # The shift taken out of the exponents (:func:`prepare`): exp(s duration).
-    shift = prepared.shift
-    if samples is None:
-        return out * math.exp(shift * period / n_segments)
-    segments, intervals = out
-    return (segments * math.exp(shift * period / n_segments),
-            intervals * math.exp(shift * period / samples))

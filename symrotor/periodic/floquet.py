@@ -574,7 +574,7 @@ class MonodromySolver(FloquetSolver):
         def scheme(order):
             """(order p, transitions(n_steps, m, tol[, samples]), a priori coarse count)."""
             if order is None:
-                coefficients = _mg.prepare(_mg.trig_basis_coefficients(M0b, Mcb, Msb))
+                coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
 
                 def transitions(n_steps, m, tol, samples=None):
                     # Truncation of each step exponential well below the step-count
