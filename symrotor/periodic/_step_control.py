@@ -143,7 +143,8 @@ def refine(transitions, p: int, n_first: int, m: int, rtol: float, max_steps: in
     Returns
     -------
     dict
-        ``log_abs``, ``angle``, ``vectors`` (of the returned result), ``n_steps``,
+        ``log_abs``, ``angle``, ``vectors`` (of the returned result), ``segments`` (the
+        segment matrices of the returned pass, before any extrapolation), ``n_steps``,
         ``n_coarse`` (a first count for a rerun that should end near this one),
         ``error_estimate``, ``matrix_error_estimate``, ``extrapolated``, ``converged``,
         ``stopped_by`` ("converged", "round-off" or "max_steps"), ``m``.
@@ -196,7 +197,7 @@ def refine(transitions, p: int, n_first: int, m: int, rtol: float, max_steps: in
     if best is None:  # max_steps too small for a pair: one estimate-free pass
         eig = _num.lifted_eig(prev, EDGE_SNAP)
         run.update(n_steps=first, n_coarse=first, log_abs=eig.log_abs, angle=eig.angle,
-                   vectors=eig.vectors)
+                   vectors=eig.vectors, segments=prev)
         return run
     return _finish(run, best, segs)
 
@@ -260,7 +261,7 @@ def _finish(run: dict, step: dict, segs: np.ndarray) -> dict:
         eig = step["eig"]
     else:  # Phi accepted after eigen-data of R were taken: those of Phi itself
         eig = _eigen_data(segs, step["basis"], None, step["rtol"])
-    run.update(log_abs=eig.log_abs, angle=eig.angle, vectors=eig.vectors,
+    run.update(log_abs=eig.log_abs, angle=eig.angle, vectors=eig.vectors, segments=segs,
                error_estimate=min(est, mat * step["amplification"]),
                matrix_error_estimate=mat, extrapolated=choice == "R")
     return run

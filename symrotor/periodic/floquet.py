@@ -15,9 +15,11 @@ subclass given as ``method``. The contract, as SciPy's ``OdeSolver`` states one 
   the period (0 if none) and a dict of method details; the base class turns them into
   exponents in the strip (-w/2, w/2] sorted by decreasing real part
   (docs/conventions.md), multipliers and the result. It may return a sixth item, the
-  harmonics of the periodic eigenvectors (:class:`PeriodicVectors`), from which the
-  base class unfolds the exponents (:func:`symrotor.periodic.modes.unfold`,
-  docs/modes.md); without it the result has no unfolded exponents. Before that, within
+  harmonics of the periodic eigenvectors (:class:`PeriodicVectors`, or
+  :class:`DeferredPeriodicVectors` to compute them only when the result's modal data
+  are first read), from which the base class unfolds the exponents
+  (:func:`symrotor.periodic.modes.unfold`, docs/modes.md); without it the result has
+  no unfolded exponents. Before that, within
   each cluster of exponents that agree to within twice the method's accuracy
   (``_exponent_accuracy``), the base class replaces the arbitrary basis the
   eigen-solver returned by the canonical one of the states' roles
@@ -61,6 +63,9 @@ _EDGE_SNAP_HILL = 1e-7
 # both methods). Exponents closer than twice the accuracy form one cluster whose basis
 # is made canonical (symrotor.periodic.modes.canonical_basis, docs/modes.md).
 _ROUNDOFF = 1e4 * np.finfo(float).eps
+# The fields of a FloquetResult derived from the periodic eigenvectors' harmonics.
+_MODAL_FIELDS = ("unfolded_exponents", "principal_vectors", "harmonic_shifts",
+                 "state_harmonics", "state_vectors")
 #: Largest dimension m n of the lifted (block-cyclic) eigenproblem of the monodromy: its
 #: dense eigendecomposition costs (m n)^3 and (m n)^2 memory. A system whose multipliers
 #: span more magnitude than m segments within this size keep (a stiff system: a decay
@@ -184,7 +189,11 @@ class FloquetResult(ResultIO):
     unfolded_exponents : ndarray (n,) complex [1/s] or None
         The exponents on their physical branch, ``exponents + j k w`` with k the
         dominant harmonic of the mode's periodic eigenvector (the unfolding rule of
-        :mod:`symrotor.periodic.modes`), in the order of ``exponents``.
+        :mod:`symrotor.periodic.modes`), in the order of ``exponents``. A monodromy
+        result computes this field and the four after it (its modal data, from the
+        harmonics of the periodic eigenvectors) when one of them is first read, or
+        when it is saved, pickled or copied; until then it keeps the accepted pass's
+        transition matrices over the sampling intervals (n x n each, 16-64 of them).
     principal_vectors : ndarray (n, n) complex or None
         Columns: that dominant harmonic of each periodic eigenvector, unit norm.
     harmonic_shifts : ndarray (n,) int or None
@@ -214,6 +223,31 @@ class FloquetResult(ResultIO):
     state_vectors: np.ndarray | None = None
     state_roles: tuple | None = None
     revolution_period: float | None = None
+
+    def __getattribute__(self, name):
+        # The modal fields of a monodromy result are computed on first access (the
+        # periodic eigenvectors' harmonics cost a sizeable part of a small system's
+        # analysis, and a caller after the exponents alone never reads them).
+        if name in _MODAL_FIELDS:
+            state = object.__getattribute__(self, "__dict__")
+            compute = state.get("_pending_modal")
+            if compute is not None:
+                # Two threads may both compute (the same values); neither sees a field
+                # before it is set.
+                state.update(compute())
+                state.pop("_pending_modal", None)
+        return object.__getattribute__(self, name)
+
+    def _defer(self, compute) -> None:
+        """Compute the modal fields by ``compute()`` (-> {field: value}) when first read."""
+        object.__setattr__(self, "_pending_modal", compute)
+
+    def __getstate__(self):
+        # Pickles and copies carry the values, not the computation.
+        state = dict(object.__getattribute__(self, "__dict__"))
+        if "_pending_modal" in state:
+            state.update(state.pop("_pending_modal")())
+        return state
 
     @property
     def max_real(self) -> float:
@@ -359,6 +393,50 @@ class PeriodicVectors(NamedTuple):
     base: np.ndarray | None = None
 
 
+class DeferredPeriodicVectors:
+    """:class:`PeriodicVectors` computed when first asked for (the sixth item of
+    ``_solve()`` may be one).
+
+    The harmonics are needed only for the modal data of a result (unfolded exponents,
+    mode table); a caller that wants the exponents alone does not pay for them. Given
+    to :meth:`FloquetSolver._result` untouched, the result computes its modal data on
+    first access (:class:`FloquetResult`); ``harmonics``, ``orders``, ``base`` compute
+    them at once.
+
+    Parameters
+    ----------
+    compute : callable
+        ``compute()`` -> PeriodicVectors.
+    """
+
+    def __init__(self, compute):
+        self._compute, self._value = compute, None
+
+    @property
+    def computed(self) -> bool:
+        """True once the harmonics have been computed."""
+        return self._value is not None
+
+    def value(self) -> PeriodicVectors:
+        """The PeriodicVectors (computed on the first call)."""
+        if self._value is None:
+            self._value = self._compute()
+            self._compute = None
+        return self._value
+
+    @property
+    def harmonics(self) -> np.ndarray:
+        return self.value().harmonics
+
+    @property
+    def orders(self) -> np.ndarray:
+        return self.value().orders
+
+    @property
+    def base(self) -> np.ndarray | None:
+        return self.value().base
+
+
 class FloquetSolver:
     """Base class of the Floquet methods: the contract (module docstring).
 
@@ -382,45 +460,67 @@ class FloquetSolver:
                                   "vectors, n_steps, info)")
 
     def _result(self, log_abs, angle, vectors, n_steps, info,
-                periodic: PeriodicVectors | None = None) -> FloquetResult:
+                periodic: PeriodicVectors | DeferredPeriodicVectors | None = None
+                ) -> FloquetResult:
         system = self.system
         T = system.period
         exponents = (log_abs + 1j * angle) / T
         tolerance = 2.0 * self._exponent_accuracy(exponents, info)
-        canon = canonical_basis(
-            exponents, vectors, system.state_roles, omega=system.omega, tolerance=tolerance,
-            **({} if periodic is None else dict(harmonics=periodic.harmonics,
-                                                 orders=periodic.orders, base=periodic.base)))
-        vectors = canon.vectors
-        modal = dict.fromkeys(("unfolded", "principal", "shifts", "state_harmonics",
-                               "state_vectors"))
-        if periodic is not None:
-            periodic = PeriodicVectors(canon.harmonics, periodic.orders, canon.base)
-            modal.update(self._unfold(exponents, vectors, periodic))
+        # Deferred harmonics stay deferred: the canonical basis of the vectors does not
+        # depend on them (the harmonics are re-based with the vectors, docs/modes.md).
+        deferred = isinstance(periodic, DeferredPeriodicVectors) and not periodic.computed
+        canon = self._canonical(exponents, vectors, tolerance, None if deferred else periodic)
         order = np.lexsort((-exponents.imag, -exponents.real))
         position = np.argsort(order)
         info = {**info, "basis_tolerance": float(tolerance),
                 "canonical_clusters": [sorted(int(position[i]) for i in c)
                                        for c in canon.clusters]}
-        exponents = exponents[order]
+        modal = (dict.fromkeys(_MODAL_FIELDS) if deferred
+                 else self._modal(exponents, canon, periodic, order))
+        sorted_exponents = exponents[order]
         with np.errstate(under="ignore", over="ignore"):
-            multipliers = np.exp(exponents * T)
+            multipliers = np.exp(sorted_exponents * T)
         # exp(j pi) has a round-off imaginary part; negative real multipliers are real.
-        edge = np.isclose(exponents.imag * T, np.pi, rtol=0.0, atol=1e-15)
+        edge = np.isclose(sorted_exponents.imag * T, np.pi, rtol=0.0, atol=1e-15)
         multipliers = np.where(edge, -np.abs(multipliers), multipliers)
-        for arr in (exponents, multipliers):
+        for arr in (sorted_exponents, multipliers):
             arr.setflags(write=False)
-        vecs = np.ascontiguousarray(vectors[:, order])
+        vecs = np.ascontiguousarray(canon.vectors[:, order])
         vecs.setflags(write=False)
-        for key, value in modal.items():
-            if value is not None:
+        result = FloquetResult(sorted_exponents, multipliers, vecs, self.name, T,
+                               system.state_names, int(n_steps), info, **modal,
+                               state_roles=system.state_roles,
+                               revolution_period=system.revolution_period)
+        if deferred:
+            result._defer(functools.partial(self._deferred_modal, exponents, vectors,
+                                            tolerance, periodic, order))
+        return result
+
+    def _canonical(self, exponents, vectors, tolerance, periodic):
+        """:func:`symrotor.periodic.modes.canonical_basis` of the exponents' clusters."""
+        system = self.system
+        return canonical_basis(
+            exponents, vectors, system.state_roles, omega=system.omega, tolerance=tolerance,
+            **({} if periodic is None else dict(harmonics=periodic.harmonics,
+                                                 orders=periodic.orders, base=periodic.base)))
+
+    def _modal(self, exponents, canon, periodic, order) -> dict:
+        """The modal fields of the result (None without harmonics), in ``order``."""
+        modal = dict.fromkeys(_MODAL_FIELDS)
+        if periodic is not None:
+            values = self._unfold(exponents, canon.vectors,
+                                  PeriodicVectors(canon.harmonics, periodic.orders, canon.base))
+            for key, value in zip(_MODAL_FIELDS, values, strict=True):
                 modal[key] = np.ascontiguousarray(value[..., order])
                 modal[key].setflags(write=False)
-        return FloquetResult(exponents, multipliers, vecs, self.name, T, system.state_names,
-                             int(n_steps), info, modal["unfolded"], modal["principal"],
-                             modal["shifts"], modal["state_harmonics"], modal["state_vectors"],
-                             system.state_roles,
-                             system.revolution_period)
+        return modal
+
+    def _deferred_modal(self, exponents, vectors, tolerance, periodic, order) -> dict:
+        """The modal fields from deferred harmonics (the same canonical basis as the
+        result's vectors: the same inputs)."""
+        harmonics = periodic.value()
+        return self._modal(exponents, self._canonical(exponents, vectors, tolerance, harmonics),
+                           harmonics, order)
 
     def _exponent_accuracy(self, exponents, info) -> float:
         """Accuracy [1/s] of the exponents the method claims (default: round-off).
@@ -429,8 +529,9 @@ class FloquetSolver:
         """
         return _ROUNDOFF / self.system.period
 
-    def _unfold(self, exponents, vectors, periodic: PeriodicVectors) -> dict:
-        """The unfolding rule (symrotor.periodic.modes.unfold), relative to ``exponents``."""
+    def _unfold(self, exponents, vectors, periodic: PeriodicVectors) -> tuple:
+        """The unfolding rule (symrotor.periodic.modes.unfold), relative to ``exponents``:
+        the values of :data:`_MODAL_FIELDS`."""
         system = self.system
         roles = system.state_roles
         rates = None if roles is None else np.array([r.rate for r in roles])
@@ -441,9 +542,25 @@ class FloquetSolver:
         # Harmonic indices relative to the folded exponents (a Hill base is a copy of
         # them shifted by whole harmonics).
         offset = shifts - np.rint((unfolded - exponents).imag / system.omega).astype(int)
-        return {"unfolded": unfolded, "principal": principal, "shifts": shifts - offset,
-                "state_harmonics": state_harmonics - offset[None, :],
-                "state_vectors": state_vectors}
+        return (unfolded, principal, shifts - offset, state_harmonics - offset[None, :],
+                state_vectors)
+
+
+def _closure_defect(segments, exponents, vectors, period) -> float:
+    """Relative closure defect ``max_j |p_j(T) - p_j(0)| / |p_j(0)|`` of the periodic
+    eigenvectors p_j(t) = exp(-eta_j t) Phi(t, 0) v_j, Phi(T, 0) v_j propagated through
+    the segment matrices (the products of the intervals the harmonics are sampled on):
+    the accuracy of those samples, which for a fast-decaying mode is that of the
+    integration amplified by exp((Re eta_max - Re eta_j) T)."""
+    n = vectors.shape[0]
+    # Real and imaginary parts side by side: real (n, n) x (n, 2n) products.
+    x = np.concatenate([vectors.real, vectors.imag], axis=1)
+    for segment in segments:
+        x = segment @ x
+    with np.errstate(over="ignore", under="ignore"):
+        end = (x[:, :n] + 1j * x[:, n:]) * np.exp(-exponents * period)[None, :]
+    return float(np.max(np.linalg.norm(end - vectors, axis=0)
+                        / np.linalg.norm(vectors, axis=0)))
 
 
 class MonodromySolver(FloquetSolver):
@@ -667,14 +784,20 @@ class MonodromySolver(FloquetSolver):
                 FloquetAccuracyWarning, stacklevel=5)
         # Liouville: sum ln|mu| = integral of trace A over the period = T trace(A0).
         defect = float(abs(np.sum(run["log_abs"]) - T * np.trace(M0)))
+        exponents = (run["log_abs"] + 1j * run["angle"]) / T
+        closure = _closure_defect(run["segments"], exponents, run["vectors"], T)
         steps = intervals.get((run["n_steps"], run["m"]))
-        if steps is None:  # too few steps for the samples: one more pass with enough
-            count = run["m"] * math.ceil(min_samples / run["m"])
-            _, steps = transitions(count * math.ceil(run["n_steps"] / count), run["m"], rtol,
-                                   count)
-        harmonics, orders, closure = self._periodic_harmonics(
-            steps, (run["log_abs"] + 1j * run["angle"]) / T, run["vectors"])
-        harmonics = harmonics * scale[None, :, None]
+
+        def periodic():
+            """The harmonics of the periodic eigenvectors (computed when first asked)."""
+            samples = steps
+            if samples is None:  # too few steps for the samples: one more pass with enough
+                count = run["m"] * math.ceil(min_samples / run["m"])
+                _, samples = transitions(count * math.ceil(run["n_steps"] / count), run["m"],
+                                         rtol, count)
+            harmonics, orders = self._periodic_harmonics(samples, exponents, run["vectors"])
+            return PeriodicVectors(harmonics * scale[None, :, None], orders)
+
         vectors = run["vectors"] * scale[:, None]  # back to x = S z
         vectors = vectors / np.linalg.norm(vectors, axis=0)
         scheme = "magnus" if order is None else "gauss-legendre"
@@ -690,21 +813,18 @@ class MonodromySolver(FloquetSolver):
                 "converged": bool(run["converged"]), "liouville_defect": defect,
                 "periodicity_defect": closure}
         return (run["log_abs"], run["angle"], vectors, run["n_steps"], info,
-                PeriodicVectors(harmonics, orders))
+                DeferredPeriodicVectors(periodic))
 
     def _periodic_harmonics(self, steps, exponents, vectors):
         """Harmonics of the periodic eigenvectors p_j(t) = exp(-eta_j t) Phi(t, 0) v_j.
 
         ``steps`` holds the transition matrices of the M equal intervals of the period
         from the accepted pass of the monodromy (same steps, same accuracy); the
-        samples Phi(t_i, 0) v_j at t_i = i T / M, i = 0..M, are propagated from them.
-        Returns (harmonics (M, n, n) ordered as ``orders``, orders (M,), the relative
-        closure defect ``max |p_j(T) - p_j(0)|``: the accuracy of the samples, which
-        for a fast-decaying mode is that of the integration amplified by
-        exp((Re eta_max - Re eta_j) T)).
+        samples Phi(t_i, 0) v_j at t_i = i T / M, i = 0..M-1, are propagated from them.
+        Returns (harmonics (M, n, n) ordered as ``orders``, orders (M,)).
         """
         M = steps.shape[0]
-        times = self.system.period * np.arange(M + 1) / M
+        times = self.system.period * np.arange(M) / M
         n = vectors.shape[0]
         # A column that is the exact conjugate of the one before, with the conjugate
         # exponent (a real system's complex pair, as LAPACK returns it), has the
@@ -716,23 +836,20 @@ class MonodromySolver(FloquetSolver):
         k = own.size
         # Real and imaginary parts side by side: one real (n, n) x (n, 2k) product per
         # interval.
-        x = np.empty((M + 1, n, 2 * k))
+        x = np.empty((M, n, 2 * k))
         x[0, :, :k] = vectors[:, own].real
         x[0, :, k:] = vectors[:, own].imag
-        for i in range(M):
+        for i in range(M - 1):
             np.matmul(steps[i], x[i], out=x[i + 1])
         with np.errstate(over="ignore", under="ignore"):
             samples = (x[:, :, :k] + 1j * x[:, :, k:]) \
                 * np.exp(-np.outer(times, exponents[own]))[:, None, :]
-        v_own = vectors[:, own]
-        closure = float(np.max(np.linalg.norm(samples[M] - v_own, axis=0)
-                               / np.linalg.norm(v_own, axis=0)))
         orders = np.rint(np.fft.fftfreq(M, 1.0 / M)).astype(int)
         harmonics = np.empty((M, n, n), dtype=complex)
-        harmonics[:, :, own] = np.fft.fft(samples[:M], axis=0) / M
+        harmonics[:, :, own] = np.fft.fft(samples, axis=0) / M
         pairs = np.nonzero(twin)[0]
         harmonics[:, :, pairs] = np.conj(harmonics[:, :, pairs - 1][(-np.arange(M)) % M])
-        return harmonics, orders, closure
+        return harmonics, orders
 
     @staticmethod
     def _segments_needed(spread, m, ratio_max) -> int:
