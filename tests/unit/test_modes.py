@@ -31,6 +31,8 @@ References (independent of the code under test):
   (symrotor.core.mbc: z' = T1^-1 P T1 z for the blade permutation P).
 """
 
+import pickle
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -514,3 +516,36 @@ def test_floquet_result_with_modes_saves_and_loads(tmp_path):
     assert ModeTable.load(table.save(tmp_path / "t.npz")).records() == table.records()
     fig = table.plot()
     assert fig.axes[0].get_xlabel().startswith("real part")
+
+
+class EagerMonodromy(MonodromySolver):
+    """The monodromy method with its periodic eigenvectors' harmonics computed inside
+    _solve(): FloquetSolver._result's eager path, against which the deferred one (the
+    default) is compared."""
+
+    def _solve(self):
+        *head, periodic = super()._solve()
+        return (*head, PeriodicVectors(periodic.harmonics, periodic.orders, periodic.base))
+
+
+MODAL_FIELDS = ("unfolded_exponents", "principal_vectors", "harmonic_shifts",
+                "state_harmonics", "state_vectors")
+
+
+@pytest.mark.parametrize("frame", ["rotating", "fixed"])
+def test_deferred_modal_data_equal_the_eager_ones(frame, tmp_path):
+    # Both paths run the same operations on the same inputs (the canonical basis of the
+    # vectors does not depend on the harmonics): the fields agree exactly, whether read
+    # directly, after a pickle round trip (which computes them first) or after save/load.
+    plant = linear_rotor(frame, mu=0.2, kappa=HUB)
+    eager = plant.floquet(EagerMonodromy)
+    assert eager.unfolded_exponents is not None
+    lazy, pickled, saved = plant.floquet(), plant.floquet(), plant.floquet()
+    pickled = pickle.loads(pickle.dumps(pickled))
+    saved = type(saved).load(saved.save(tmp_path / "floquet"))
+    for result in (lazy, pickled, saved):
+        np.testing.assert_array_equal(result.exponents, eager.exponents)
+        np.testing.assert_array_equal(result.vectors, eager.vectors)
+        for name in MODAL_FIELDS:
+            np.testing.assert_array_equal(getattr(result, name), getattr(eager, name))
+    assert lazy.modes().names == eager.modes().names
