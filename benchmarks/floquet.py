@@ -15,7 +15,10 @@ independent reference: DOP853 at rtol 1e-13, atol 1e-15 (a different algorithm f
 ours), cross-checked against our Gauss-Legendre order-12 scheme at rtol 1e-12 (the
 two references must agree to 1e-11, or the benchmark says so). Ours at rtol 1e-6 and
 1e-11 and at the loosest rtol that matches DOP853's accuracy are reported beside, and
-Hill's method (harmonics 12) once.
+Hill's method (harmonics 12) once. A monodromy result computes its modal data
+(unfolded exponents, principal and state vectors) when first read: "ours" is the
+analysis a caller after the multipliers pays (as DOP853's eigenvalues are), and the
+default rtol is also timed with the modal data read once.
 
 Timing: the machine is shared (2 cores, several agents), so every contender is run
 in interleaved rounds (ours, DOP853, ours at other rtols, ...) and the best CPU time
@@ -113,8 +116,14 @@ def run_system(label: str, sys_) -> dict:
         phi, nfev = scipy_monodromy(sys_, 1e-10, 1e-12)
         return np.linalg.eigvals(phi), nfev
 
+    def with_modal_data():
+        res = sys_.floquet()
+        res.unfolded_exponents  # noqa: B018 (computes the deferred modal data)
+        return res
+
     contenders = {"scipy": scipy_run}
     contenders.update({rtol: (lambda rtol=rtol: sys_.floquet(rtol=rtol)) for rtol in RTOLS})
+    contenders["modal"] = with_modal_data
     best = interleaved(contenders, ROUNDS)
     t_scipy, w_scipy, (mu_scipy, nfev) = best["scipy"]
     err_scipy = mult_error(mu_scipy, ref)
@@ -139,6 +148,9 @@ def run_system(label: str, sys_) -> dict:
               f"{res.info['steps_tried']}, returned {kind}, estimated error "
               f"{res.info['error_estimate']:.1e}, actual {err:.1e} ({err / rtol:.2g} rtol), "
               f"{t_scipy / t:.1f}x DOP853")
+    t_modal = best["modal"][0]
+    print(f"  default rtol with the modal data read (unfolded exponents, computed on first "
+          f"access): {1e3 * t_modal:.2f} ms CPU, {t_scipy / t_modal:.1f}x DOP853")
     accurate = "at least as accurate as" if err_ours <= err_scipy else "LESS accurate than"
     print(f"  default rtol: {t_scipy / t_ours:.1f}x faster than DOP853 (ours {accurate} "
           f"DOP853: {err_ours:.1e} vs {err_scipy:.1e}; target >= 5x)")
@@ -148,7 +160,8 @@ def run_system(label: str, sys_) -> dict:
               f"({mult_error(best[matched][2].multipliers, ref):.1e} <= {err_scipy:.1e}): "
               f"{t_scipy / t_matched:.1f}x faster than DOP853")
     return {"n_states": n, "period_s": T, "ours_cpu_s": round(t_ours, 5),
-            "ours_wall_s": round(w_ours, 5), "scipy_dop853_cpu_s": round(t_scipy, 5),
+            "ours_wall_s": round(w_ours, 5), "ours_with_modal_data_cpu_s": round(t_modal, 5),
+            "scipy_dop853_cpu_s": round(t_scipy, 5),
             "speedup_vs_scipy": round(t_scipy / t_ours, 2), "ours_rel_err": err_ours,
             "scipy_rel_err": err_scipy, "ours_n_steps": int(ours.n_steps),
             "ours_steps_tried": list(ours.info["steps_tried"]),
