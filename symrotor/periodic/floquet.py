@@ -51,7 +51,8 @@ from . import _numerics as _num
 from . import _step_control as _sc
 from .modes import ModeTable, canonical_basis, mode_table, participation_matrix, unfold
 
-__all__ = ["FLOQUET_SOLVERS", "HILL_MAX_DIM", "LIFTED_MAX_DIM", "FloquetAccuracyWarning",
+__all__ = ["FLOQUET_SOLVERS", "HILL_MAX_DIM", "LIFTED_MAX_DIM", "DeferredPeriodicVectors",
+           "FloquetAccuracyWarning",
            "FloquetResult", "FloquetSolver", "HillSolver", "MonodromySolver",
            "PeriodicVectors", "StiffHillSolver"]
 
