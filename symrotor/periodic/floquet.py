@@ -482,7 +482,7 @@ class FloquetSolver:
         with np.errstate(under="ignore", over="ignore"):
             multipliers = np.exp(sorted_exponents * T)
         # exp(j pi) has a round-off imaginary part; negative real multipliers are real.
-        edge = np.isclose(sorted_exponents.imag * T, np.pi, rtol=0.0, atol=1e-15)
+        edge = np.abs(sorted_exponents.imag * T - np.pi) <= 1e-15
         multipliers = np.where(edge, -np.abs(multipliers), multipliers)
         for arr in (sorted_exponents, multipliers):
             arr.setflags(write=False)
