@@ -133,20 +133,25 @@ def grouped_transitions(step_block, n: int, n_steps: int, n_segments: int, chunk
                          "need samples | n_steps and n_segments | samples")
     per_group = n_steps // groups_count
     groups = np.empty((groups_count, n, n))
+    # Calls of (nearly) equal length, none above ``chunk``: a short last call (20 + 4
+    # steps instead of 12 + 12) is one more array size for the allocator, which then
+    # returned the chunks' memory to the system and page-faulted it back (up to 1100
+    # faults a call on benchmarks/floquet.py at rtol 1e-6..1e-8, a quarter of the time).
     if per_group < chunk:
         # Short groups: the steps of several whole groups per chunk, each group's
         # product by a tree.
-        batch = max(1, chunk // per_group)
+        batch = _even_split(groups_count, max(1, chunk // per_group))
         for g0 in range(0, groups_count, batch):
             g1 = min(groups_count, g0 + batch)
             props = step_block(g0 * per_group, g1 * per_group)
             groups[g0:g1] = ordered_product(props.reshape(g1 - g0, per_group, n, n))
     else:
+        length = _even_split(per_group, chunk)
         for g in range(groups_count):
             acc = None
-            for start in range(g * per_group, (g + 1) * per_group, chunk):
+            for start in range(g * per_group, (g + 1) * per_group, length):
                 prod = ordered_product(step_block(start, min((g + 1) * per_group,
-                                                             start + chunk)))
+                                                             start + length)))
                 acc = prod if acc is None else prod @ acc
             groups[g] = acc
     if samples is None:
@@ -155,6 +160,13 @@ def grouped_transitions(step_block, n: int, n_steps: int, n_segments: int, chunk
     # The intervals, not their prefix products: only the returned pass's samples are
     # used, and only applied to the eigenvectors (n x n columns, not n x n matrices).
     return segments, groups
+
+
+def _even_split(total: int, most: int) -> int:
+    """Length of the calls that cover ``total`` items in as few calls of at most
+    ``most`` as possible, all of (nearly) equal length."""
+    calls = -(-total // most)
+    return -(-total // calls)
 
 
 def ordered_product(mats: np.ndarray) -> np.ndarray:
