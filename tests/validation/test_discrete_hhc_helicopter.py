@@ -17,9 +17,9 @@ Fourier fits. Checks:
 
 1. Every window estimate of the run equals the hybrid model's forced response (the
    baseline 4/rev of the trim orbit as forcing) within 1 % of the baseline plus 2 % of
-   the estimate itself (measured on the current model: the error is 0.09 % of the
-   baseline in the stable case; 0.69 of the bound at most in the unstable one, where it
-   reaches 7.6 % of the baseline as the estimate grows to 6.5 times it).
+   the estimate itself (measured on the current model, 2026-12-25: the error is 0.10 %
+   of the baseline in the stable case; 0.68 of the bound at most in the unstable one,
+   where it reaches 7.3 % of the baseline as the estimate grows to 6.5 times it).
 2. The dominant multiplier measured in the run: a least-squares fit of the command
    recursion c_{k+1} = A c_k + b over the run; its largest eigenvalue must be the
    hybrid model's largest controller multiplier within 5 % in modulus and lie on the

@@ -15,7 +15,8 @@
    = 1), and the discrete HHC loop leaves the body modes of the open loop in place, with
    their names
    (the IBC harmonics reach the fuselage as 4/rev hub loads only, docs/equations.md
-   hub-load filtering; measured difference 1e-5 1/s, asserted 2e-3).
+   hub-load filtering; measured difference up to about 2e-4 1/s, on the heave
+   subsidence, 2026-12-25; asserted 2e-3).
 """
 
 import warnings
