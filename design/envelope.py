@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import sys
 import time
 import types
@@ -37,6 +38,7 @@ import numpy as np
 
 from symrotor.core import checks, interrupt
 from symrotor.core.errors import ValidationError
+from symrotor.core.numpy_call import MAP_THREADS, THREADS_VARIABLE
 
 __all__ = ["ConfigurationResult", "EnvelopeGrid", "EnvelopeResult", "envelope",
            "run_configuration", "stall_margin", "worker_model"]
@@ -639,8 +641,12 @@ def connect(*, workers: int | None = None, scheduler: str | None = None,
             raise ValidationError(f"--scheduler: cannot reach the Dask scheduler at "
                                   f"{scheduler!r} within {timeout:g} s ({exc})") from None
     n = checks.integer(workers if workers is not None else 1, "workers", low=1)
+    # Each worker's mapped Jacobians run on threads (symrotor.core.numpy_call.MAP_THREADS):
+    # share the cores among the workers instead of giving every worker all of them.
+    threads = max(1, min(MAP_THREADS, (os.cpu_count() or 1) // n))
     cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                                       dashboard_address=None,
+                                       env={THREADS_VARIABLE: str(threads)})
     return distributed.Client(cluster)
 
 

@@ -14,8 +14,29 @@ import os
 import casadi as ca
 import numpy as np
 
-#: Threads of a mapped evaluation over many points (CasADi ``map(..., "thread", n)``).
-MAP_THREADS = max(1, min(2, os.cpu_count() or 1))
+#: Environment variable that sets :data:`MAP_THREADS` (an integer >= 1), read at import:
+#: processes that share the cores (e.g. the workers of a Dask LocalCluster,
+#: design.envelope.connect) set it so that their threads do not oversubscribe them.
+THREADS_VARIABLE = "SYMROTOR_THREADS"
+
+
+def _map_threads() -> int:
+    text = os.environ.get(THREADS_VARIABLE)
+    if text is None:
+        return max(1, min(2, os.cpu_count() or 1))
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise ValueError(f"{THREADS_VARIABLE} must be an integer >= 1 (threads of a mapped "
+                         f"evaluation), got {text!r}")
+    return value
+
+
+#: Threads of a mapped evaluation over many points (CasADi ``map(..., "thread", n)``):
+#: min(2, cores), or the value of the environment variable :data:`THREADS_VARIABLE`.
+MAP_THREADS = _map_threads()
 
 
 class NumpyCall:

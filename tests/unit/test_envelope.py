@@ -21,7 +21,7 @@ import pytest
 import xarray as xr
 
 from design.cli import main
-from design.envelope import EnvelopeGrid, envelope, run_configuration
+from design.envelope import EnvelopeGrid, connect, envelope, run_configuration
 from symrotor.core.errors import ValidationError
 from symrotor.core.labelled import DIMENSION_UNITS
 from trim.sweep import TRIM_VARIABLES
@@ -337,3 +337,13 @@ def test_cli_refuses_an_unwritable_store(tmp_path, capsys):
     code = main(["envelope", "--speeds", "40", "--masses", "2200", "--altitudes", "0",
                  "--out", str(blocker / "s.zarr")])
     assert code == 2 and "cannot write" in capsys.readouterr().err
+
+
+def test_local_cluster_workers_share_the_cores():
+    # Each worker's mapped Jacobians use MAP_THREADS threads: connect() gives the workers
+    # of a LocalCluster their share of the cores, min(2, cores // workers) and at least 1.
+    with connect(workers=2) as c:
+        threads = c.run(lambda: __import__("symrotor.core.numpy_call",
+                                           fromlist=["MAP_THREADS"]).MAP_THREADS)
+        c.cluster.close()
+    assert sorted(threads.values()) == [max(1, min(2, (os.cpu_count() or 1) // 2))] * 2

@@ -32,3 +32,30 @@ def test_sparse_outputs_are_refused():
     x = ca.SX.sym("x", 2)
     with pytest.raises(ValueError, match="not dense"):
         NumpyCall(ca.Function("s", [x], [ca.diag(x)]))
+
+
+def _threads_in_subprocess(value):
+    """MAP_THREADS of a fresh interpreter with SYMROTOR_THREADS = value (None: unset)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "SYMROTOR_THREADS"}
+    if value is not None:
+        env["SYMROTOR_THREADS"] = value
+    return subprocess.run([sys.executable, "-c", "from symrotor.core.numpy_call import "
+                           "MAP_THREADS; print(MAP_THREADS)"], env=env, capture_output=True,
+                          text=True)
+
+
+def test_map_threads_follow_the_environment_variable():
+    import os
+
+    default = _threads_in_subprocess(None)
+    assert int(default.stdout) == max(1, min(2, os.cpu_count() or 1)), default.stderr
+    assert int(_threads_in_subprocess("1").stdout) == 1
+    assert int(_threads_in_subprocess("3").stdout) == 3
+    for bad in ("0", "two", "-1"):
+        run = _threads_in_subprocess(bad)
+        assert run.returncode != 0
+        assert "SYMROTOR_THREADS must be an integer >= 1" in run.stderr and repr(bad) in run.stderr
