@@ -10,8 +10,9 @@ times, the real-time factor and the ratios, then one JSON line of headline figur
 
 Also, on the helicopter: the CPU cost of one evaluation of the compiled rates (what
 each RK4 stage calls), with the mass matrix solved by the symbolic Cholesky
-factorization (the default) against the former sparse QR solve, best of interleaved
-rounds on batches of states; and the accuracy of the 72-step run against the same
+factorization (the default) against the former sparse QR solve, and with the airfoil
+tables evaluated by their C kernels (the default, symrotor.core.spline_kernel) against
+CasADi's B-spline node, best of interleaved rounds on batches of states; and the accuracy of the 72-step run against the same
 run at 288 steps per revolution (RK4's error falls 256x from 72 to 288 steps, so the
 finer run is the reference to better than 1 % of the coarse run's error); and the
 fixed-step eighth-order Dormand-Prince scheme (``method="dop853"``) at its default 16
@@ -47,6 +48,7 @@ REPEATS = 3
 RATE_ROUNDS = 5
 RATE_BATCH = 1000
 TARGET_REALTIME_FACTOR = 50.0  # issue 18 item 2 (issue 11 asked for 20)
+SPLINES_KEY = "cholesky_casadi_splines"
 
 
 def best_of(repeats: int, run):
@@ -77,7 +79,10 @@ def per_solver_costs(x0, u0) -> dict:
     """Per mass solver: best CPU time [us] of one compiled-rates evaluation (one mapped
     call on a batch of states per round) and of the whole simulation [s], measured in
     interleaved rounds (the machine is shared: only CPU times of the same rounds
-    compare)."""
+    compare). Also, in the same rounds, the Cholesky rates with the airfoil tables
+    evaluated by CasADi's B-spline node instead of their C kernels (key SPLINES_KEY:
+    what simulate compiled before the kernels; rates only), and the largest difference
+    of its rates from the kernels' over the batch."""
     import casadi as ca
 
     import symrotor
@@ -88,28 +93,42 @@ def per_solver_costs(x0, u0) -> dict:
     rng = np.random.default_rng(0)
     states = np.asarray(x0)[:, None] + 1e-2 * rng.standard_normal((len(x0), RATE_BATCH))
     runs = {}
-    for solver in MASS_SOLVERS:
+    variants = [(solver, solver, True) for solver in MASS_SOLVERS]
+    if "cholesky" in MASS_SOLVERS:
+        variants.append((SPLINES_KEY, "cholesky", False))
+    for key, solver, kernels in variants:
         model = symrotor.default_helicopter(mass_solver=solver)
-        # [0]: rates and every output (the first RK4 stage); [1]: the rates alone
-        rates = compiled(rates_to_compile(model)[-1])
+        rates = compiled(rates_to_compile(model, evaluation_kernels=kernels)[-1])
         args = [states, np.tile(np.asarray(u0)[:, None], (1, RATE_BATCH))]
         if model.f_p is not None:
             args.append(np.tile(np.asarray(model.parameter_vector)[:, None], (1, RATE_BATCH)))
         args.append(np.linspace(0.0, 1.0, RATE_BATCH)[None, :])
-        simulate(model, x0, model.revolution_period, u0, steps_per_rev=STEPS_PER_REV,
-                 progress=False)  # compiles or loads its rates
-        runs[solver] = (model, rates.map(RATE_BATCH), [ca.DM(a) for a in args], [], [])
+        if kernels:
+            simulate(model, x0, model.revolution_period, u0, steps_per_rev=STEPS_PER_REV,
+                     progress=False)  # compiles or loads its rates
+        runs[key] = (model if kernels else None, rates.map(RATE_BATCH),
+                     [ca.DM(a) for a in args], [], [])
     for _ in range(RATE_ROUNDS):
         for model, mapped, args, rate_times, sim_times in runs.values():
             start = time.process_time()
             mapped(*args)
             rate_times.append(time.process_time() - start)
+            if model is None:
+                continue
             start = time.process_time()
             simulate(model, x0, FLIGHT_SECONDS, u0, steps_per_rev=STEPS_PER_REV,
                      progress=False)
             sim_times.append(time.process_time() - start)
-    return {solver: {"rates_us": 1e6 * min(r) / RATE_BATCH, "simulate_cpu_s": min(sm)}
-            for solver, (_, _, _, r, sm) in runs.items()}
+    costs = {key: {"rates_us": 1e6 * min(r) / RATE_BATCH,
+                   "simulate_cpu_s": min(sm) if sm else None}
+             for key, (_, _, _, r, sm) in runs.items()}
+    if SPLINES_KEY in runs and "cholesky" in runs:
+        ours = np.array(runs["cholesky"][1](*runs["cholesky"][2]))
+        theirs = np.array(runs[SPLINES_KEY][1](*runs[SPLINES_KEY][2]))
+        finite = np.isfinite(ours) & np.isfinite(theirs)
+        costs[SPLINES_KEY]["max_rates_rel_diff_vs_kernels"] = float(
+            np.max(np.abs(ours[finite] - theirs[finite])) / np.max(np.abs(theirs[finite])))
+    return costs
 
 
 def main() -> dict:
@@ -162,10 +181,18 @@ def main() -> dict:
     if "default_helicopter" in label:
         per_solver = per_solver_costs(x0, u0)
         for solver, cost in per_solver.items():
+            if cost["simulate_cpu_s"] is None:
+                continue
             print(f"mass solve {solver}: compiled rates {cost['rates_us']:.1f} us CPU per "
                   f"evaluation, {FLIGHT_SECONDS:g} s of flight in {cost['simulate_cpu_s']:.3f} s "
                   f"CPU ({FLIGHT_SECONDS / cost['simulate_cpu_s']:.1f} x real time), best of "
                   f"{RATE_ROUNDS} interleaved rounds")
+        if SPLINES_KEY in per_solver:
+            before, after = per_solver[SPLINES_KEY], per_solver["cholesky"]
+            print(f"airfoil tables by CasADi's B-spline node instead of the C kernels: rates "
+                  f"{before['rates_us']:.1f} us against {after['rates_us']:.1f} us "
+                  f"({before['rates_us'] / after['rates_us']:.2f}x), largest rate difference "
+                  f"{before['max_rates_rel_diff_vs_kernels']:.1e} of the largest rate, same rounds")
         if {"qr", "cholesky"} <= per_solver.keys():
             before, after = per_solver["qr"], per_solver["cholesky"]
             print(f"Cholesky against the former QR solve: rates "

@@ -5,6 +5,10 @@ and expands it to flat SX with the linear solves kept as calls (or, for symmetri
 positive-definite matrices, written out as Cholesky solves); ``inline_call`` calls a
 Function on MX arguments so that such merging can see through it. Compiling the result
 to C and caching it is :mod:`symrotor.core.compile`'s job.
+
+``register_evaluation_kernel(fun, make)`` names a faster, evaluation-only stand-in for
+a Function (e.g. an airfoil table's spline, :mod:`symrotor.core.spline_kernel`) that
+``flat_function(..., evaluation_kernels=True)`` calls in its place.
 """
 
 from __future__ import annotations
@@ -13,12 +17,82 @@ import casadi as ca
 
 from .cholesky import cholesky_solve_function
 
-__all__ = ["flat_function", "inline_call"]
+__all__ = ["flat_function", "inline_call", "register_evaluation_kernel"]
 
 #: Flat SX graphs up to this size get a second common-subexpression pass (it takes
 #: about 1 s per 60k instructions; larger graphs come from MX models whose sharing
 #: the MX pass before expansion already found).
 SX_CSE_MAX_INSTRUCTIONS = 20_000
+
+
+# Function (by CasADi's identity, its hash) -> [the Function, its stand-in maker, the
+# stand-in once made (None: cannot be made)]: the Function is kept so that its identity
+# is not reused.
+_evaluation_kernels: dict = {}
+_NOT_MADE = object()
+
+
+def register_evaluation_kernel(fun: ca.Function, make) -> None:
+    """Let flat graphs built with ``evaluation_kernels=True`` call ``make()`` instead of
+    ``fun``: a Function with the same inputs and outputs and the same values to
+    round-off, without derivatives (``make()`` runs on first use and may return None:
+    ``fun`` stays)."""
+    _evaluation_kernels.setdefault(hash(fun), [fun, make, _NOT_MADE])
+
+
+def _kernel_for(fun: ca.Function):
+    entry = _evaluation_kernels.get(hash(fun))
+    if entry is None:
+        return None
+    if entry[2] is _NOT_MADE:
+        entry[2] = entry[1]()
+    return entry[2]
+
+
+def _replayed_with_kernels(flat: ca.Function) -> ca.Function:
+    """The SX Function ``flat`` rebuilt instruction by instruction, with the calls of
+    Functions registered by :func:`register_evaluation_kernel` calling their stand-ins
+    (SX has no graph substitution; the replay of an unchanged graph is the same graph)."""
+    nodes = flat.instructions_sx()
+    kernels = {k: _kernel_for(nodes[k].which_function())
+               for k in range(flat.n_instructions()) if flat.instruction_id(k) == ca.OP_CALL}
+    if not any(kernels.values()):
+        return flat
+    sx_in = flat.sx_in()
+    work = {}
+    out_nz = [[None] * flat.nnz_out(i) for i in range(flat.n_out())]
+    for k in range(flat.n_instructions()):
+        op, i_in, i_out = flat.instruction_id(k), flat.instruction_input(k), flat.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[i_out[0]] = sx_in[i_in[0]].nz[i_in[1]]
+        elif op == ca.OP_OUTPUT:
+            out_nz[i_out[0]][i_out[1]] = work[i_in[0]]
+        elif op == ca.OP_CONST:
+            work[i_out[0]] = ca.SX(flat.instruction_constant(k))
+        elif op == ca.OP_CALL:
+            fun = nodes[k].which_function()
+            args, start = [], 0
+            for j in range(fun.n_in()):
+                n = fun.nnz_in(j)
+                args.append(ca.SX(fun.sparsity_in(j), ca.vertcat(
+                    *[work[i] for i in i_in[start:start + n]])) if n else ca.SX(fun.sparsity_in(j)))
+                start += n
+            results = (kernels[k] or fun).call(args)
+            values = [r.nz[q] for r in results for q in range(r.nnz())]
+            for index, value in zip(i_out, values, strict=True):
+                if index >= 0:
+                    work[index] = value
+        else:
+            a = [work[i] for i in i_in if i >= 0]
+            work[i_out[0]] = ca.SX.binary(op, *a) if len(a) == 2 else ca.SX.unary(op, a[0])
+    outputs = []
+    for i in range(flat.n_out()):
+        out = ca.SX.zeros(flat.sparsity_out(i))
+        for q, value in enumerate(out_nz[i]):
+            if value is not None:
+                out.nz[q] = value
+        outputs.append(out)
+    return ca.Function(flat.name(), sx_in, outputs)
 
 
 def _isolate_linear_solves(outputs: list, inputs: list, spd: bool = False) -> list:
@@ -55,7 +129,7 @@ def inline_call(fun: ca.Function, args: list) -> list:
 
 
 def flat_function(name: str, inputs: list, outputs: list, *,
-                  spd_solves: bool = False) -> ca.Function:
+                  spd_solves: bool = False, evaluation_kernels: bool = False) -> ca.Function:
     """A Function of MX ``inputs`` -> ``outputs`` arranged for fast evaluation.
 
     Parameters
@@ -74,6 +148,10 @@ def flat_function(name: str, inputs: list, outputs: list, *,
         inlined, instead of kept as calls of the model's QR solver. For graphs that
         are evaluated, not differentiated: the QR node's derivatives reuse its
         factorization, a differentiated symbolic factorization would not.
+    evaluation_kernels : bool
+        Calls of Functions that have an evaluation kernel
+        (:func:`register_evaluation_kernel`) call the kernel instead. Also only for
+        graphs that are evaluated: kernels have no derivatives.
 
     Returns
     -------
@@ -98,6 +176,8 @@ def flat_function(name: str, inputs: list, outputs: list, *,
                            _isolate_linear_solves(outputs, inputs, spd_solves)).expand()
     except RuntimeError:
         return mx
+    if evaluation_kernels:
+        flat = _replayed_with_kernels(flat)
     if flat.n_instructions() <= SX_CSE_MAX_INSTRUCTIONS:
         # SX Functions called on MX stay separate call nodes above (f and g of an SX
         # model repeat each other's work): merge them now that the graph is flat.

@@ -424,21 +424,24 @@ def _closed_loop(model: SymbolicModel, plan: _InputPlan):
 
 # Tag of how the flat rate functions are formed from the model (part of their cache key
 # with the model's definition_digest): change it when _fast_model_function changes.
-_RATES_RECIPE = "rates-flat-cse-v2"
+_RATES_RECIPE = "rates-flat-cse-v3"
 
 
-def _rates_label(model: SymbolicModel, output_names: tuple) -> str:
-    label = re.sub(r"\W", "_", model.name)
+def _rates_label(model: SymbolicModel, output_names: tuple, kernels: bool = True) -> str:
+    label = re.sub(r"\W", "_", model.name) + ("" if kernels else "_splines")
     if not output_names:
         return label + "_rates"
     return label + ("_rates_outputs" if output_names == model.output_names
                     else "_rates_measured")
 
 
-def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Function:
+def _fast_model_function(model: SymbolicModel, output_names: tuple,
+                         kernels: bool = True) -> ca.Function:
     """Fast (uncompiled) (x, u, t) -> xdot, or -> (xdot, y) with the outputs
     ``output_names`` of the model (see :func:`symrotor.compile.flat_function`); for a
-    model with runtime parameters (x, u, p, t), the same for every p."""
+    model with runtime parameters (x, u, p, t), the same for every p. With ``kernels``
+    the airfoil tables' splines are evaluated by their C kernels
+    (:mod:`symrotor.core.spline_kernel`) where a compiler is available."""
     x, u, t = ca.MX.sym("x", model.n_states), ca.MX.sym("u", model.n_inputs), ca.MX.sym("t")
     if model.f_p is not None:
         p = [ca.MX.sym("p", len(model.parameters))]
@@ -449,27 +452,34 @@ def _fast_model_function(model: SymbolicModel, output_names: tuple) -> ca.Functi
     if output_names:
         y = inline_call(g, [x, u, *p, t])[0]
         outputs.append(ca.vertcat(*[y[model.output_names.index(n)] for n in output_names]))
-    return flat_function(_rates_label(model, output_names), [x, u, *p, t], outputs,
-                         spd_solves=model.spd_linear_solves)
+    return flat_function(_rates_label(model, output_names, kernels), [x, u, *p, t], outputs,
+                         spd_solves=model.spd_linear_solves, evaluation_kernels=kernels)
 
 
-def _rates_to_compile(model: SymbolicModel, output_names: tuple) -> DeferredFunction:
+def _rates_to_compile(model: SymbolicModel, output_names: tuple,
+                      kernels: bool = True) -> DeferredFunction:
     """:func:`_fast_model_function`, deferred and keyed by the model's digest: a warm
     cache then loads it without forming the flat graph."""
     digest = model.definition_digest
     solves = "cholesky" if model.spd_linear_solves else "qr"
+    splines = "kernels" if kernels else "casadi-splines"
     identity = None if digest is None else (
-        f"{_RATES_RECIPE}:{solves}:{'|'.join(output_names)}:{digest}")
-    return DeferredFunction(_rates_label(model, output_names), identity,
-                            lambda: _fast_model_function(model, output_names))
+        f"{_RATES_RECIPE}:{solves}:{splines}:{'|'.join(output_names)}:{digest}")
+    return DeferredFunction(_rates_label(model, output_names, kernels), identity,
+                            lambda: _fast_model_function(model, output_names, kernels))
 
 
-def rates_to_compile(model: SymbolicModel, measured_outputs=()) -> list[DeferredFunction]:
+def rates_to_compile(model: SymbolicModel, measured_outputs=(), *,
+                     evaluation_kernels: bool = True) -> list[DeferredFunction]:
     """The rate Functions :func:`simulate` compiles for a feedback law that measures
     ``measured_outputs`` (names; empty: an open-loop run), for a schedule that compiles
-    them together with others (``symrotor.compile.compiled_all``)."""
+    them together with others (``symrotor.compile.compiled_all``).
+
+    ``evaluation_kernels=False`` gives the same rates with the airfoil tables evaluated
+    by CasADi's own B-spline node instead of their C kernels (what simulate compiled
+    before the kernels; benchmarks/simulate.py times both)."""
     selections = dict.fromkeys((tuple(model.output_names), tuple(measured_outputs)))
-    return [_rates_to_compile(model, s) for s in selections]
+    return [_rates_to_compile(model, s, evaluation_kernels) for s in selections]
 
 
 _rates_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

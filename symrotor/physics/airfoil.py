@@ -43,6 +43,7 @@ import functools
 import io
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -51,7 +52,9 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from symrotor.core.graph import register_evaluation_kernel
 from symrotor.core.results import atomic_write_bytes
+from symrotor.core.spline_kernel import spline_kernel
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 COEFFICIENTS = ("cl", "cd", "cm")
@@ -382,7 +385,22 @@ def _spline_function(name: str, knots, coef: np.ndarray, degree, opts) -> ca.Fun
     spline = ca.Function.bspline(name + "_bspline", knots, coef.ravel().tolist(), degree,
                                  coef.shape[-1], opts)
     point = ca.MX.sym("point", len(knots))
-    return ca.Function(name, [point], [spline(point)], {"never_inline": True})
+    wrapper = ca.Function(name, [point], [spline(point)], {"never_inline": True})
+    # Compiled simulation rates evaluate the same spline by a C kernel (module docstring)
+    register_evaluation_kernel(wrapper, functools.partial(_kernel_function, name, knots,
+                                                          degree, coef))
+    return wrapper
+
+
+def _kernel_function(name: str, knots, degree, coef: np.ndarray) -> ca.Function | None:
+    """point -> values of :func:`_spline_function`'s spline by :func:`spline_kernel`
+    (None without a C compiler)."""
+    kernel = spline_kernel(re.sub(r"\W", "_", name) + "_kernel", knots, degree, coef)
+    if kernel is None:
+        return None
+    point = ca.SX.sym("point", len(knots))
+    return ca.Function(name + "_by_kernel", [point],
+                       [ca.vertcat(*kernel.call([point[0], point[1]]))])
 
 
 def _equally_spaced(knots: np.ndarray) -> bool:
