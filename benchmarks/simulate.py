@@ -12,12 +12,14 @@ Also, on the helicopter: the CPU cost of one evaluation of the compiled rates (w
 each RK4 stage calls), with the mass matrix solved by the symbolic Cholesky
 factorization (the default) against the former sparse QR solve, and with the airfoil
 tables evaluated by their C kernels (the default, symrotor.core.spline_kernel) against
-CasADi's B-spline node, best of interleaved rounds on batches of states; and the accuracy of the 72-step run against the same
-run at 288 steps per revolution (RK4's error falls 256x from 72 to 288 steps, so the
-finer run is the reference to better than 1 % of the coarse run's error); and the
-fixed-step eighth-order Dormand-Prince scheme (``method="dop853"``) at its default 16
-steps per revolution against the same reference and RK4, by CPU time of interleaved
-rounds.
+CasADi's B-spline node, best of interleaved rounds on batches of states; and the
+accuracy of the 72-step run against the same run at 288 steps per revolution (RK4's
+error falls 256x from 72 to 288 steps, so the finer run is the reference to better
+than 1 % of the coarse run's error); and the fixed-step eighth-order Dormand-Prince
+scheme (``method="dop853"``) at its default 16 steps per revolution against the same
+reference and RK4, by CPU time of interleaved rounds. The accuracy comparison is
+repeated in trimmed flight (80 kt, with a smooth 1 deg collective doublet from 1 to
+3 s), where the states stay near the trimmed orbit instead of diving away.
 
 Uses ``symrotor.default_helicopter()`` when it exists, else a stand-in of similar
 size (benchmarks/model.py says which). No trim: the run starts from a plausible
@@ -37,6 +39,10 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from model import benchmark_model  # noqa: E402  (sibling benchmark script)
+
+# This directory also holds benchmarks/trim.py: off the path again, so that ``import
+# trim`` (the trimmed-flight case) finds the package.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
 from symrotor.core.compile import cache_info  # noqa: E402
 from symrotor.dynamics.simulation import DEFAULT_STEPS_PER_REV, simulate  # noqa: E402
@@ -131,6 +137,45 @@ def per_solver_costs(x0, u0) -> dict:
     return costs
 
 
+TRIM_SPEED = 41.2  # [m/s], 80 kt: the study's flight condition
+DOUBLET_DEG = 1.0  # [deg] collective, one period of a sine from 1 to 3 s (sin^2 window)
+
+
+def trimmed_flight_errors(model) -> dict:
+    """Largest state difference [fraction of the largest state] over 8 s from the 80 kt
+    trim with a smooth collective doublet, against RK4 at 288 steps per revolution,
+    for RK4 at 72 and DOP853 at its default count, compared once per revolution."""
+    import casadi as ca
+
+    from trim.solver import trim
+
+    point = trim(model, TRIM_SPEED)
+    if not point.converged:
+        raise RuntimeError(f"trim at {TRIM_SPEED} m/s did not converge: {point.solver}")
+    x0 = np.asarray(point.orbit(np.array([0.0]))).reshape(-1)
+    t = ca.MX.sym("t")
+    s = t - 1.0
+    window = ca.if_else(ca.logic_and(s >= 0.0, s <= 2.0),
+                        ca.sin(np.pi * s) * ca.sin(np.pi * s / 2) ** 2, 0.0)
+    du = np.zeros(model.n_inputs)
+    du[model.input_names.index("theta0")] = np.radians(DOUBLET_DEG)
+    inputs = ca.Function("doublet", [t], [ca.DM(point.inputs) + ca.DM(du) * window])
+    runs = {"reference": ("rk4", REFERENCE_STEPS_PER_REV), "rk4": ("rk4", STEPS_PER_REV),
+            "dop853": ("dop853", DEFAULT_STEPS_PER_REV["dop853"])}
+    per_rev = {}
+    for key, (method, n) in runs.items():
+        res = simulate(model, x0, FLIGHT_SECONDS, inputs, method=method, steps_per_rev=n,
+                       progress=False)
+        per_rev[key] = res.states[::n]
+    ref = per_rev.pop("reference")
+    scale = np.max(np.abs(ref))
+    errors = {}
+    for key, states in per_rev.items():
+        n_common = min(len(states), len(ref))
+        errors[key] = float(np.max(np.abs(states[:n_common] - ref[:n_common])) / scale)
+    return errors
+
+
 def main() -> dict:
     model, x0, u0, label = benchmark_model()
     print(f"model: {label}, {model.n_states} states, Omega = {model.rotor_speed:g} rad/s")
@@ -177,8 +222,14 @@ def main() -> dict:
           f"{diff_fine:.1e}); CPU {cpu_dop:.3f} s against RK4's {cpu_rk4:.3f} s "
           f"({cpu_rk4 / cpu_dop:.2f}x), {FLIGHT_SECONDS / cpu_dop:.1f} x real time by CPU "
           f"(RK4 {FLIGHT_SECONDS / cpu_rk4:.1f} x), best of {REPEATS} interleaved rounds")
-    per_solver = {}
+    per_solver, trimmed = {}, {}
     if "default_helicopter" in label:
+        trimmed = trimmed_flight_errors(model)
+        verdict = "as accurate" if trimmed["dop853"] <= trimmed["rk4"] else "less accurate"
+        print(f"trimmed flight ({TRIM_SPEED:g} m/s, {DOUBLET_DEG:g} deg collective doublet), "
+              f"largest state difference against RK4 at {REFERENCE_STEPS_PER_REV} steps/rev, "
+              f"once per revolution: RK4 at {STEPS_PER_REV} {trimmed['rk4']:.1e}, dop853 at "
+              f"{n_dop} {trimmed['dop853']:.1e} ({verdict})")
         per_solver = per_solver_costs(x0, u0)
         for solver, cost in per_solver.items():
             if cost["simulate_cpu_s"] is None:
@@ -232,7 +283,12 @@ def main() -> dict:
                           "cpu_s": cpu_dop, "rk4_cpu_s": cpu_rk4,
                           "speedup_vs_rk4_cpu": cpu_rk4 / cpu_dop,
                           "realtime_factor_cpu": FLIGHT_SECONDS / cpu_dop,
-                          "as_accurate_as_rk4": diff_dop <= diff_fine}}
+                          "as_accurate_as_rk4": diff_dop <= diff_fine},
+               "trimmed_flight": ({"rk4_max_state_rel_diff": trimmed["rk4"],
+                                   "dop853_max_state_rel_diff": trimmed["dop853"],
+                                   "dop853_as_accurate_as_rk4":
+                                       trimmed["dop853"] <= trimmed["rk4"]}
+                                  if trimmed else {})}
     print(json.dumps(summary))
     return summary
 

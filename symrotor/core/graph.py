@@ -62,7 +62,8 @@ def _replayed_with_kernels(flat: ca.Function) -> ca.Function:
     work = {}
     out_nz = [[None] * flat.nnz_out(i) for i in range(flat.n_out())]
     for k in range(flat.n_instructions()):
-        op, i_in, i_out = flat.instruction_id(k), flat.instruction_input(k), flat.instruction_output(k)
+        op = flat.instruction_id(k)
+        i_in, i_out = flat.instruction_input(k), flat.instruction_output(k)
         if op == ca.OP_INPUT:
             work[i_out[0]] = sx_in[i_in[0]].nz[i_in[1]]
         elif op == ca.OP_OUTPUT:

@@ -140,9 +140,11 @@ class _SchemesByName(Mapping):
 #: The fixed-step schemes of :func:`simulate` by ``method`` name.
 RUNGE_KUTTA_SCHEMES = _SchemesByName({"rk4": _classical_rk4, "dop853": _dormand_prince_8})
 #: Steps per revolution of each scheme by default: RK4's 72 (5 deg), and for DOP853 the
-#: count at which it is as accurate on the default helicopter (benchmarks/simulate.py:
-#: 5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against RK4 at
-#: 288 steps per revolution).
+#: count at which it is as accurate on benchmarks/simulate.py's flight from an untrimmed
+#: start (5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against
+#: RK4 at 288 steps per revolution). Near trim it is less accurate than RK4 at 72 (3.1e-6
+#: against 9.3e-7 at 80 kt with a collective doublet, same benchmark): its order on the
+#: helicopter is about 5, the airfoil spline being C4 in alpha (README, simulation).
 DEFAULT_STEPS_PER_REV = {"rk4": STEPS_PER_REV, "dop853": 16}
 
 #: Steps per chunk (one compiled call) for models without a rotor.

@@ -35,6 +35,13 @@ On a uniform alpha grid the periodic knots are equally spaced, and CasADi locate
 knot span by one multiplication (``lookup_mode`` "exact") instead of a binary search;
 CasADi only accepts that for a knot vector that is equally spaced to 1e-14 of its range,
 which a not-a-knot or clamped spline (repeated end knots) never is.
+
+The compiled rates of ``symrotor.simulate`` evaluate the same spline by a C kernel
+(:mod:`symrotor.core.spline_kernel`: the basis polynomials of every knot span tabulated
+once, instead of CasADi's Cox-de Boor recursion with its divisions at every call),
+registered here for each table (``symrotor.core.graph.register_evaluation_kernel``);
+the values agree to round-off and the model's own Functions, which are differentiated,
+keep CasADi's spline.
 """
 
 from __future__ import annotations

@@ -60,7 +60,8 @@ def test_kernel_equals_scipy_on_an_even_and_an_uneven_direction():
     x0 = rng.uniform(even[5], even[n0], 300)
     x1 = rng.uniform(uneven[3], uneven[n1], 300)
     got = np.array([np.asarray(v).ravel() for v in kernel.map(300)(x0[None], x1[None])]).T
-    expected = np.array([_tensor_reference(knots, degrees, coef, a, b) for a, b in zip(x0, x1)])
+    expected = np.array([_tensor_reference(knots, degrees, coef, a, b)
+                         for a, b in zip(x0, x1, strict=True)])
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * np.abs(coef).max())
 
 
