@@ -77,15 +77,46 @@ def _array(name: str, values: np.ndarray, ctype: str = "double") -> str:
     return f"static const {ctype} {name}[{np.asarray(values).size}] = {{{body}}};\n"
 
 
-def _span_code(k: int, t: np.ndarray, degree: int) -> str:
-    """C that sets sk_s (span index) and sk_w{k} (local coordinate) for argument sk_x{k}."""
+#: Most buckets of the direct span lookup on unevenly spaced knots; beyond, bisection.
+MAX_BUCKETS = 4096
+
+
+def _buckets(t: np.ndarray, degree: int):
+    """(width, first span of each bucket) of equal buckets over [t_p, t_n] no wider than
+    the shortest span, so that a bucket holds at most one knot inside; None if that
+    takes more than MAX_BUCKETS."""
     n = t.size - degree - 1
+    inner = t[degree:n + 1]
+    steps = np.diff(inner)
+    width = float(steps[steps > 0].min())
+    count = int(np.ceil((inner[-1] - inner[0]) / width))
+    if count > MAX_BUCKETS:
+        return None
+    starts = inner[0] + width * np.arange(count)
+    first = np.searchsorted(t, starts, side="right") - 1
+    return width, np.clip(first, degree, n - 1)
+
+
+def _span_code(k: int, t: np.ndarray, degree: int) -> str:
+    """C that sets sk_s{k} (span index) and sk_w{k} (local coordinate) for sk_x{k}: by
+    one division on equally spaced knots, else by a bucket table (one division, one
+    comparison) or, with too many buckets, bisection."""
+    n = t.size - degree - 1
+    buckets = None if _equally_spaced(t) else _buckets(t, degree)
     if _equally_spaced(t):
         h = (t[-1] - t[0]) / (t.size - 1)
         find = (f"double sk_f{k} = floor((sk_x{k} - {float(t[0])!r}) / {float(h)!r});\n"
                 f"if (sk_f{k} < {degree}) sk_f{k} = {degree};\n"
                 f"if (sk_f{k} > {n - 1}) sk_f{k} = {n - 1};\n"
                 f"int sk_s{k} = (int) sk_f{k};\n")
+    elif buckets is not None:
+        width, first = buckets
+        find = (_array(f"sk_B{k}", first, "int")
+                + f"double sk_f{k} = floor((sk_x{k} - {float(t[degree])!r}) / {width!r});\n"
+                f"if (sk_f{k} < 0) sk_f{k} = 0;\n"
+                f"if (sk_f{k} > {first.size - 1}) sk_f{k} = {first.size - 1};\n"
+                f"int sk_s{k} = sk_B{k}[(int) sk_f{k}];\n"
+                f"if (sk_s{k} < {n - 1} && sk_x{k} >= sk_t{k}[sk_s{k} + 1]) ++sk_s{k};\n")
     else:
         find = (f"int sk_s{k} = {degree}, sk_hi{k} = {n};\n"
                 f"while (sk_hi{k} - sk_s{k} > 1) {{ int sk_m = (sk_s{k} + sk_hi{k}) / 2;"
@@ -95,15 +126,16 @@ def _span_code(k: int, t: np.ndarray, degree: int) -> str:
 
 
 def _basis_code(k: int, degree: int) -> str:
-    """C that sets sk_b{k}[r], the degree + 1 nonzero basis functions, by Horner."""
+    """C that sets sk_b{k}_r, the degree + 1 nonzero basis functions, by Horner (written
+    out: the degrees are known when the kernel is generated)."""
     m = degree + 1
-    horner = f"sk_p[{degree}]"
-    for q in range(degree - 1, -1, -1):
-        horner = f"sk_p[{q}] + sk_w{k} * ({horner})"
-    return (f"double sk_b{k}[{m}];\n"
-            f"for (int sk_r = 0; sk_r < {m}; ++sk_r) {{\n"
-            f"  const double* sk_p = sk_P{k} + ({m * m} * sk_s{k} + {m} * sk_r);\n"
-            f"  sk_b{k}[sk_r] = {horner};\n}}\n")
+    code = f"const double* sk_p{k} = sk_P{k} + {m * m} * sk_s{k};\n"
+    for r in range(m):
+        horner = f"sk_p{k}[{m * r + degree}]"
+        for q in range(degree - 1, -1, -1):
+            horner = f"sk_p{k}[{m * r + q}] + sk_w{k} * ({horner})"
+        code += f"double sk_b{k}_{r} = {horner};\n"
+    return code
 
 
 def kernel_source(knots, degrees, coefficients: np.ndarray, inputs, outputs) -> str:
@@ -128,16 +160,14 @@ def kernel_source(knots, degrees, coefficients: np.ndarray, inputs, outputs) -> 
     src += _basis_code(0, p0) + _basis_code(1, p1)
     # coefficient (j, i, o) of the span: c[((s1 - p1 + j) n0 + s0 - p0 + i) m + o]
     src += f"const double* sk_c0 = sk_c + ((sk_s1 - {p1}) * {n0} + (sk_s0 - {p0})) * {m};\n"
-    src += f"double sk_o[{m}] = {{0}};\n"
-    src += (f"for (int sk_j = 0; sk_j < {p1 + 1}; ++sk_j) {{\n"
-            f"  const double* sk_row = sk_c0 + sk_j * {n0 * m};\n"
-            f"  double sk_a[{m}] = {{0}};\n"
-            f"  for (int sk_i = 0; sk_i < {p0 + 1}; ++sk_i)\n"
-            f"    for (int sk_k = 0; sk_k < {m}; ++sk_k)\n"
-            f"      sk_a[sk_k] += sk_b0[sk_i] * sk_row[sk_i * {m} + sk_k];\n"
-            f"  for (int sk_k = 0; sk_k < {m}; ++sk_k) sk_o[sk_k] += sk_b1[sk_j] * sk_a[sk_k];\n"
-            "}\n")
-    src += "".join(f"{o}[0] = sk_o[{k}];\n" for k, o in enumerate(outputs)) + "}\n"
+    for o in range(m):  # written out: sum_j b1_j sum_i b0_i c(j, i, o)
+        rows = []
+        for j in range(p1 + 1):
+            terms = " + ".join(f"sk_b0_{i} * sk_c0[{(j * n0 + i) * m + o}]"
+                               for i in range(p0 + 1))
+            rows.append(f"sk_b1_{j} * ({terms})")
+        src += f"double sk_o{o} = " + "\n  + ".join(rows) + ";\n"
+    src += "".join(f"{o}[0] = sk_o{k};\n" for k, o in enumerate(outputs)) + "}\n"
     return src
 
 

@@ -14,6 +14,7 @@ from scipy.interpolate import BSpline
 
 import symrotor.core.compile as cmp
 from symrotor.core import graph
+from symrotor.core import spline_kernel as spline_kernel_module
 from symrotor.core.spline_kernel import span_polynomials, spline_kernel
 from symrotor.physics.airfoil import load_airfoil
 
@@ -49,14 +50,18 @@ def test_span_polynomials_sum_to_the_spline_on_uneven_knots(degree):
 
 
 @needs_compiler
-def test_kernel_equals_scipy_on_an_even_and_an_uneven_direction():
+@pytest.mark.parametrize("max_buckets", [4096, 1])  # bucket lookup, bisection
+def test_kernel_equals_scipy_on_an_even_and_an_uneven_direction(monkeypatch, max_buckets):
+    monkeypatch.setattr(spline_kernel_module, "MAX_BUCKETS", max_buckets)
     rng = np.random.default_rng(3)
     even = np.linspace(-1.0, 1.0, 15)  # equally spaced: span by division
     uneven = _clamped_knots(np.r_[0.0, np.cumsum(rng.uniform(0.05, 0.3, 8))], 3)
     knots, degrees = (even, uneven), (5, 3)
     n0, n1 = even.size - 6, uneven.size - 4
     coef = rng.standard_normal((n1, n0, 2))
-    kernel = spline_kernel("probe_kernel", knots, degrees, coef)
+    source = spline_kernel_module.kernel_source(knots, degrees, coef, ("a", "b"), ("y0", "y1"))
+    assert ("while" in source) == (max_buckets == 1) and "sk_B0" not in source  # even: division
+    kernel = spline_kernel(f"probe_kernel_{max_buckets}", knots, degrees, coef)
     x0 = rng.uniform(even[5], even[n0], 300)
     x1 = rng.uniform(uneven[3], uneven[n1], 300)
     got = np.array([np.asarray(v).ravel() for v in kernel.map(300)(x0[None], x1[None])]).T
