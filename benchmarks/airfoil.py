@@ -1,9 +1,13 @@
 """Benchmark: one airfoil-table lookup (c_l, c_d, c_m at an angle of attack and Mach).
 
 The shipped table's interpolant (``load_airfoil().interpolants().coefficients``: a
-periodic cubic B-spline in alpha whose equally spaced knots let CasADi find the knot
-span by one multiplication, ``lookup_mode`` "exact") against two baselines in the same
-run, all compiled to C (symrotor.core.compile) and evaluated on the same random points:
+periodic quintic B-spline in alpha, cubic in Mach, whose equally spaced alpha knots let
+CasADi find the knot span by one multiplication, ``lookup_mode`` "exact") against
+three others in the same run, all compiled to C (symrotor.core.compile) and evaluated
+on the same random points:
+
+- the same spline by its C kernel (symrotor.core.spline_kernel: what the compiled rates
+  of symrotor.simulate call);
 
 - the same spline with a binary search for the alpha span (what CasADi does by default
   for more than 100 knots);
@@ -24,7 +28,13 @@ import casadi as ca
 import numpy as np
 
 from symrotor.core.compile import compiled
-from symrotor.physics.airfoil import COEFFICIENTS, load_airfoil
+from symrotor.core.spline_kernel import spline_kernel
+from symrotor.physics.airfoil import (
+    ALPHA_SPLINE_DEGREE,
+    COEFFICIENTS,
+    MACH_SPLINE_DEGREE,
+    load_airfoil,
+)
 
 N_POINTS = 20000
 REPEATS = 25
@@ -48,10 +58,24 @@ def binary_twin(table) -> ca.Function:
     """The shipped spline (same knots and coefficients) with a binary search in alpha."""
     spline = table.interpolants()
     bspline = ca.Function.bspline("binary_bspline", [k.tolist() for k in spline.knots],
-                                  spline.spline_coefficients.ravel().tolist(), [3, 3], 3,
+                                  spline.spline_coefficients.ravel().tolist(),
+                                  [ALPHA_SPLINE_DEGREE, MACH_SPLINE_DEGREE], 3,
                                   {"lookup_mode": ["binary", spline.lookup_modes[1]]})
     point = ca.MX.sym("point", 2)
     return ca.Function("binary_table", [point], [bspline(point)])
+
+
+def kernel_twin(table) -> ca.Function | None:
+    """The shipped spline by its C kernel, Mach clamped as in the interpolants (None
+    without a compiler)."""
+    spline = table.interpolants()
+    kernel = spline_kernel("table_kernel", spline.knots,
+                           (ALPHA_SPLINE_DEGREE, MACH_SPLINE_DEGREE), spline.spline_coefficients)
+    if kernel is None:
+        return None
+    point = ca.MX.sym("point", 2)
+    mach = ca.fmin(ca.fmax(point[1], float(table.mach[0])), float(table.mach[-1]))
+    return ca.Function("kernel_table", [point], [ca.vertcat(*kernel.call([point[0], mach]))])
 
 
 def batch(fun: ca.Function, n: int) -> ca.Function:
@@ -85,6 +109,9 @@ def main():
         "same spline, binary search": binary_twin(table),
         "former interpolant (padded grid)": former_interpolant(table),
     }
+    kernel = kernel_twin(table)
+    if kernel is not None:
+        variants["C kernel (simulation rates)"] = kernel
     batches = {label: batch(fun, N_POINTS) for label, fun in variants.items()}
     results = times_per_point(batches, x)
     values = {label: np.asarray(f(x)) for label, f in batches.items()}
@@ -102,6 +129,9 @@ def main():
                "former_interpolant_ns": results["former interpolant (padded grid)"] * 1e9,
                "binary_over_shipped": results["same spline, binary search"] / base,
                "former_over_shipped": results["former interpolant (padded grid)"] / base}
+    if kernel is not None:
+        summary["kernel_ns"] = results["C kernel (simulation rates)"] * 1e9
+        summary["shipped_over_kernel"] = base / results["C kernel (simulation rates)"]
     print(json.dumps(summary))
     return summary
 
