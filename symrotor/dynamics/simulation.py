@@ -144,7 +144,7 @@ RUNGE_KUTTA_SCHEMES = _SchemesByName({"rk4": _classical_rk4, "dop853": _dormand_
 #: start (5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against
 #: RK4 at 288 steps per revolution). Near trim it is less accurate than RK4 at 72 (3.1e-6
 #: against 9.3e-7 at 80 kt with a collective doublet, same benchmark): its order on the
-#: helicopter is about 5, the airfoil spline being C4 in alpha (README, simulation).
+#: helicopter is about 5 (README, simulation).
 DEFAULT_STEPS_PER_REV = {"rk4": STEPS_PER_REV, "dop853": 16}
 
 #: Steps per chunk (one compiled call) for models without a rotor.
