@@ -27,8 +27,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from symrotor.core.compile import compiled
-from symrotor.core.spline_kernel import spline_kernel
+from symrotor.core.compile import compiled, find_compiler, jit_enabled
+from symrotor.core.graph import flat_function
 from symrotor.physics.airfoil import (
     ALPHA_SPLINE_DEGREE,
     COEFFICIENTS,
@@ -66,16 +66,15 @@ def binary_twin(table) -> ca.Function:
 
 
 def kernel_twin(table) -> ca.Function | None:
-    """The shipped spline by its C kernel, Mach clamped as in the interpolants (None
-    without a compiler)."""
-    spline = table.interpolants()
-    kernel = spline_kernel("table_kernel", spline.knots,
-                           (ALPHA_SPLINE_DEGREE, MACH_SPLINE_DEGREE), spline.spline_coefficients)
-    if kernel is None:
+    """The shipped interpolant flattened as the simulation's rates are, its spline call
+    swapped for the C kernel (``flat_function(..., evaluation_kernels=True)``); None
+    without a compiler (then there is no kernel to swap in)."""
+    if find_compiler() is None or not jit_enabled():
         return None
     point = ca.MX.sym("point", 2)
-    mach = ca.fmin(ca.fmax(point[1], float(table.mach[0])), float(table.mach[-1]))
-    return ca.Function("kernel_table", [point], [ca.vertcat(*kernel.call([point[0], mach]))])
+    inner = table.interpolants().coefficients
+    return flat_function("kernel_table", [point], [ca.vertcat(*inner(point[0], point[1]))],
+                         evaluation_kernels=True)
 
 
 def batch(fun: ca.Function, n: int) -> ca.Function:

@@ -104,6 +104,7 @@ def per_solver_costs(x0, u0) -> dict:
         variants.append((SPLINES_KEY, "cholesky", False))
     for key, solver, kernels in variants:
         model = symrotor.default_helicopter(mass_solver=solver)
+        # [0]: rates and every output (the first RK4 stage); [1]: the rates alone
         rates = compiled(rates_to_compile(model, evaluation_kernels=kernels)[-1])
         args = [states, np.tile(np.asarray(u0)[:, None], (1, RATE_BATCH))]
         if model.f_p is not None:

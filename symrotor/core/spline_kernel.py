@@ -102,8 +102,9 @@ def _span_code(k: int, t: np.ndarray, degree: int) -> str:
     one division on equally spaced knots, else by a bucket table (one division, one
     comparison) or, with too many buckets, bisection."""
     n = t.size - degree - 1
-    buckets = None if _equally_spaced(t) else _buckets(t, degree)
-    if _equally_spaced(t):
+    even = _equally_spaced(t)
+    buckets = None if even else _buckets(t, degree)
+    if even:
         h = (t[-1] - t[0]) / (t.size - 1)
         find = (f"double sk_f{k} = floor((sk_x{k} - {float(t[0])!r}) / {float(h)!r});\n"
                 f"if (sk_f{k} < {degree}) sk_f{k} = {degree};\n"
