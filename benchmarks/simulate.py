@@ -18,8 +18,10 @@ error falls 256x from 72 to 288 steps, so the finer run is the reference to bett
 than 1 % of the coarse run's error); and the fixed-step eighth-order Dormand-Prince
 scheme (``method="dop853"``) at its default 16 steps per revolution against the same
 reference and RK4, by CPU time of interleaved rounds. The accuracy comparison is
-repeated in trimmed flight (80 kt, with a smooth 1 deg collective doublet from 1 to
-3 s), where the states stay near the trimmed orbit instead of diving away.
+repeated in trimmed flight (80 kt and 50 kt, with a smooth 1 deg collective doublet
+from 1 to 3 s), where the states stay near the trimmed orbit instead of diving away: at
+80 kt the innermost aerodynamic station passes close to the reverse-flow boundary,
+which limits DOP853's accuracy; at 50 kt it does not (scripts/integrator_convergence.py).
 
 Uses ``symrotor.default_helicopter()`` when it exists, else a stand-in of similar
 size (benchmarks/model.py says which). No trim: the run starts from a plausible
@@ -139,20 +141,24 @@ def per_solver_costs(x0, u0) -> dict:
 
 
 TRIM_SPEED = 41.2  # [m/s], 80 kt: the study's flight condition
+# [m/s], 50 kt: mu = 0.12, where the innermost aerodynamic station (r/R = 0.216) stays
+# clear of the reverse-flow region (scripts/integrator_convergence.py)
+LOW_TRIM_SPEED = 25.7
 DOUBLET_DEG = 1.0  # [deg] collective, one period of a sine from 1 to 3 s (sin^2 window)
 
 
-def trimmed_flight_errors(model) -> dict:
-    """Largest state difference [fraction of the largest state] over 8 s from the 80 kt
-    trim with a smooth collective doublet, against RK4 at 288 steps per revolution,
-    for RK4 at 72 and DOP853 at its default count, compared once per revolution."""
+def trimmed_flight_errors(model, speed: float = TRIM_SPEED) -> dict:
+    """Largest state difference [fraction of the largest state] over 8 s from the trim
+    at ``speed`` [m/s] with a smooth collective doublet, against RK4 at 288 steps per
+    revolution, for RK4 at 72 and DOP853 at its default count, compared once per
+    revolution."""
     import casadi as ca
 
     from trim.solver import trim
 
-    point = trim(model, TRIM_SPEED)
+    point = trim(model, speed)
     if not point.converged:
-        raise RuntimeError(f"trim at {TRIM_SPEED} m/s did not converge: {point.solver}")
+        raise RuntimeError(f"trim at {speed} m/s did not converge: {point.solver}")
     x0 = np.asarray(point.orbit(np.array([0.0]))).reshape(-1)
     t = ca.MX.sym("t")
     s = t - 1.0
@@ -175,6 +181,15 @@ def trimmed_flight_errors(model) -> dict:
         n_common = min(len(states), len(ref))
         errors[key] = float(np.max(np.abs(states[:n_common] - ref[:n_common])) / scale)
     return errors
+
+
+def _trimmed_summary(errors: dict, speed: float) -> dict:
+    """The JSON entry of one trimmed-flight comparison (empty when it was not run)."""
+    if not errors:
+        return {}
+    return {"speed_m_s": speed, "rk4_max_state_rel_diff": errors["rk4"],
+            "dop853_max_state_rel_diff": errors["dop853"],
+            "dop853_as_accurate_as_rk4": errors["dop853"] <= errors["rk4"]}
 
 
 def main() -> dict:
@@ -223,14 +238,16 @@ def main() -> dict:
           f"{diff_fine:.1e}); CPU {cpu_dop:.3f} s against RK4's {cpu_rk4:.3f} s "
           f"({cpu_rk4 / cpu_dop:.2f}x), {FLIGHT_SECONDS / cpu_dop:.1f} x real time by CPU "
           f"(RK4 {FLIGHT_SECONDS / cpu_rk4:.1f} x), best of {REPEATS} interleaved rounds")
-    per_solver, trimmed = {}, {}
+    per_solver, trimmed, trimmed_low = {}, {}, {}
     if "default_helicopter" in label:
         trimmed = trimmed_flight_errors(model)
-        verdict = "as accurate" if trimmed["dop853"] <= trimmed["rk4"] else "less accurate"
-        print(f"trimmed flight ({TRIM_SPEED:g} m/s, {DOUBLET_DEG:g} deg collective doublet), "
-              f"largest state difference against RK4 at {REFERENCE_STEPS_PER_REV} steps/rev, "
-              f"once per revolution: RK4 at {STEPS_PER_REV} {trimmed['rk4']:.1e}, dop853 at "
-              f"{n_dop} {trimmed['dop853']:.1e} ({verdict})")
+        trimmed_low = trimmed_flight_errors(model, LOW_TRIM_SPEED)
+        for speed, errors in ((TRIM_SPEED, trimmed), (LOW_TRIM_SPEED, trimmed_low)):
+            verdict = "as accurate" if errors["dop853"] <= errors["rk4"] else "less accurate"
+            print(f"trimmed flight ({speed:g} m/s, {DOUBLET_DEG:g} deg collective doublet), "
+                  f"largest state difference against RK4 at {REFERENCE_STEPS_PER_REV} "
+                  f"steps/rev, once per revolution: RK4 at {STEPS_PER_REV} "
+                  f"{errors['rk4']:.1e}, dop853 at {n_dop} {errors['dop853']:.1e} ({verdict})")
         per_solver = per_solver_costs(x0, u0)
         for solver, cost in per_solver.items():
             if cost["simulate_cpu_s"] is None:
@@ -285,11 +302,8 @@ def main() -> dict:
                           "speedup_vs_rk4_cpu": cpu_rk4 / cpu_dop,
                           "realtime_factor_cpu": FLIGHT_SECONDS / cpu_dop,
                           "as_accurate_as_rk4": diff_dop <= diff_fine},
-               "trimmed_flight": ({"rk4_max_state_rel_diff": trimmed["rk4"],
-                                   "dop853_max_state_rel_diff": trimmed["dop853"],
-                                   "dop853_as_accurate_as_rk4":
-                                       trimmed["dop853"] <= trimmed["rk4"]}
-                                  if trimmed else {})}
+               "trimmed_flight": _trimmed_summary(trimmed, TRIM_SPEED),
+               "trimmed_flight_50kt": _trimmed_summary(trimmed_low, LOW_TRIM_SPEED)}
     print(json.dumps(summary))
     return summary
 

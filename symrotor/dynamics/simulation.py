@@ -142,9 +142,11 @@ RUNGE_KUTTA_SCHEMES = _SchemesByName({"rk4": _classical_rk4, "dop853": _dormand_
 #: Steps per revolution of each scheme by default: RK4's 72 (5 deg), and for DOP853 the
 #: count at which it is as accurate on benchmarks/simulate.py's flight from an untrimmed
 #: start (5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against
-#: RK4 at 288 steps per revolution). Near trim it is less accurate than RK4 at 72 (3.1e-6
-#: against 9.3e-7 at 80 kt with a collective doublet, same benchmark): its order on the
-#: helicopter is about 5 (README, simulation).
+#: RK4 at 288 steps per revolution). Near trim at 80 kt it is less accurate than RK4 at 72
+#: (3.1e-6 against 9.3e-7 with a collective doublet, same benchmark): the innermost
+#: aerodynamic station passes close to the reverse-flow boundary there, a fast feature
+#: no fixed step of 16-32 per revolution resolves; at 50 kt it is more accurate than RK4
+#: at 72 (README, simulation; scripts/integrator_convergence.py).
 DEFAULT_STEPS_PER_REV = {"rk4": STEPS_PER_REV, "dop853": 16}
 
 #: Steps per chunk (one compiled call) for models without a rotor.
