@@ -87,6 +87,8 @@ class TuningResult(ResultIO):
         IPOPT iterations over all rounds.
     wall_time : float [s]
     message : str
+    weighting : str
+        Which weights were the variables (:data:`WEIGHTINGS`, ``tune(weighting=...)``).
     """
 
     Q: np.ndarray
@@ -106,6 +108,7 @@ class TuningResult(ResultIO):
     labels: tuple = ()
     alpha: float = 1.0
     feasible: bool = False
+    weighting: str = "component"
 
     def plot(self):
         """Closed-loop exponents before and after tuning (controller ones filled)."""
@@ -430,7 +433,8 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
          ibc_bound: float | None = None, baseline_harmonics=None, max_iter: int = 100,
          max_rounds: int = 10,
          n_steps: int | None = None, labels: Sequence[str] = (), verbose: bool = False,
-         tune_gain: bool = False, raise_on_failure: bool = False) -> TuningResult:
+         tune_gain: bool = False, weighting: str = "component",
+         raise_on_failure: bool = False) -> TuningResult:
     """Optimise diagonal Q and R for the closed-loop stability margin.
 
     Parameters
@@ -449,6 +453,18 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     tune_gain : bool
         Also optimise ln(alpha) (a scalar the user exposes besides Q and R), within a
         factor 20 of the starting ``alpha``.
+    weighting : {"component", "phase_invariant", "r_per_input"}
+        Which weights are the variables (:data:`WEIGHTINGS`). ``"component"``: every
+        diagonal entry of Q and R (one per harmonic component). ``"phase_invariant"``:
+        one weight per output signal and one per input, shared by its cosine and sine
+        components (T-matrix rows k and k + n; columns 2 j and 2 j + 1, the inputs in
+        (cosine, sine) pairs as ``design.tmatrix.IBC_INPUTS``), so that the cost weighs
+        each harmonic's magnitude whatever its phase and the gain does not depend on
+        where the azimuth is counted from (docs/conventions.md, "Harmonic
+        coefficients"); ``q0`` and ``r0`` start from the geometric mean of each pair.
+        ``"r_per_input"``: Q stays at ``q0`` (the paper's Q = I by default) and each
+        input pair has its weight (R = diag(r_3 I_2, r_4 I_2, r_5 I_2) for the IBC
+        harmonics): the paper's R = r I with one r per input, phase-invariant too.
     q0, r0 : array_like, optional
         Starting diagonals (default Q = I and R = mean(diag(T'QT)) I, a balanced start).
     sigma_min : float [1/s], optional
@@ -499,6 +515,12 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     if not log_bounds[0] < log_bounds[1]:
         raise ValueError(f"log_bounds must be increasing, got {log_bounds}")
     n2, m2 = t_matrix.shape
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    if weighting != "component" and (n2 % 2 or m2 % 2):
+        raise ValueError(f"weighting={weighting!r} pairs cosine and sine components: "
+                         f"t_matrix needs an even number of rows and columns, got "
+                         f"{t_matrix.shape}")
     q0 = np.ones(n2) if q0 is None else np.asarray(q0, float)
     if r0 is None:  # balanced start: R comparable to T'QT
         r0 = np.full(m2, float(np.mean(np.diag(t_matrix.T @ (q0[:, None] * t_matrix)))))
@@ -518,8 +540,12 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
                                  f"{labels[0]}, T error {k}", n_steps, n_params, alpha))
     open_loop = max(float(np.max(p.floquet().exponents.real)) for p in plants)
     ev = ClosedLoopEvaluator(cases, participation_threshold, rho)
-    z0 = np.log(np.concatenate([q0, r0] + ([[alpha]] if tune_gain else [])))
-    nz = z0.size
+    variables = _Variables.of(np.log(np.concatenate([q0, r0] + ([[alpha]] if tune_gain
+                                                                else []))),
+                              n2, m2, tune_gain, weighting)
+    y0 = variables.y(variables.start)
+    z0 = variables.z(y0)  # the start, pairs at their geometric mean
+    nz = y0.size
 
     best = {"margin": -np.inf, "z": None}  # best feasible point IPOPT evaluated
 
@@ -546,12 +572,13 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     ubx = np.append(np.full(nz, float(log_bounds[1])), np.inf)
     # K depends on Q and R only through their ratio (K(cQ, cR) = K(Q, R)): fix the first
     # output weight to remove that flat direction, which otherwise stalls the solver.
-    lbx[0] = ubx[0] = z0[0]
+    if variables.q_free:
+        lbx[0] = ubx[0] = y0[0]
     if tune_gain:  # the RK4 step is sized for the starting loop: keep alpha within 20x
         lbx[nz - 1], ubx[nz - 1] = np.log(alpha) - np.log(20.0), np.log(alpha) + np.log(20.0)
 
     def objective(x):
-        track(x[:nz])
+        track(variables.z(x[:nz]))
         return [-x[nz]]
 
     def objective_jac(x):
@@ -565,13 +592,13 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         n_c, n_o = sum(c for c, _ in counts), sum(o for _, o in counts)
 
         def constraints(x):
-            vc, _, vo, _ = ev.rows(x[:nz], counts)
+            vc, _, vo, _ = ev.rows(variables.z(x[:nz]), counts)
             return np.concatenate([vc + x[nz], vo - bound_o])
 
         def constraints_jac(x):
-            _, gc, _, go = ev.rows(x[:nz], counts)
-            return np.vstack([np.hstack([gc, np.ones((n_c, 1))]),
-                              np.hstack([go, np.zeros((n_o, 1))])])
+            _, gc, _, go = ev.rows(variables.z(x[:nz]), counts)
+            return np.vstack([np.hstack([gc @ variables.E, np.ones((n_c, 1))]),
+                              np.hstack([go @ variables.E, np.zeros((n_o, 1))])])
 
         f_cb = _Callback("tune_f", nz + 1, 1, objective, objective_jac)
         g_cb = _Callback("tune_g", nz + 1, n_c + n_o, constraints, constraints_jac)
@@ -585,11 +612,11 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
                 "ipopt.acceptable_obj_change_tol": 1e-5}
         solver = ca.nlpsol("tune", "ipopt", nlp, opts)
         vc = ev.rows(z_start, counts)[0]
-        x0 = np.append(z_start, -vc.max())  # s at the start: the round's margin
+        x0 = np.append(variables.y(z_start), -vc.max())  # s: the round's start margin
         # Ctrl-C inside IPOPT or a callback: CasADi makes it a failed solve; raise it
         sol = interrupt.call(solver, x0=x0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0,
                              stats=solver.stats, what="the tuning's IPOPT solve")
-        return np.asarray(sol["x"]).reshape(-1)[:nz], solver.stats(), constraints
+        return variables.z(np.asarray(sol["x"]).reshape(-1)[:nz]), solver.stats(), constraints
 
     start = time.perf_counter()
     z_opt, iterations, rounds = z0, 0, []
@@ -623,7 +650,7 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
             not feasible_at(after) or best["margin"] > after["margin"]):
         z_opt, after = best["z"], _summary(ev, best["z"])
         note = "; returned the best feasible point evaluated (not IPOPT's last iterate)"
-    g_final = np.asarray(constraints(np.append(z_opt, after["margin"])))
+    g_final = np.asarray(constraints(np.append(variables.y(z_opt), after["margin"])))
     feasible = feasible_at(after)
     converged = success and unchanged and feasible and not note
     message = (f"IPOPT: {stats.get('return_status')} after {iterations} iterations in "
@@ -646,10 +673,46 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         controller_after=after["mask"], open_loop_max_real=open_loop, converged=converged,
         status=str(stats.get("return_status")), iterations=iterations,
         wall_time=wall, message=message, labels=tuple(c.label for c in cases),
-        feasible=bool(feasible))
+        feasible=bool(feasible), weighting=weighting)
     if raise_on_failure and not converged:
         raise TuningError(message, result)
     return result
+
+
+@dataclass(frozen=True)
+class _Variables:
+    """The log-weights z = [ln diag Q; ln diag R (; ln alpha)] as z = base + E y of the
+    optimisation variables y (:func:`tune`'s ``weighting``)."""
+
+    start: np.ndarray
+    E: np.ndarray
+    base: np.ndarray
+    q_free: bool
+
+    @classmethod
+    def of(cls, z_start, n2: int, m2: int, tune_gain: bool, weighting: str) -> _Variables:
+        """Columns of E: one per variable weight (a pair of components shares one);
+        the loop gain, if tuned, is the last. ``"r_per_input"`` holds Q in ``base``."""
+        nz = n2 + m2 + int(tune_gain)
+        if weighting == "component":
+            groups = [(k,) for k in range(n2 + m2)]
+        else:  # rows: cosine block, then sine block; columns: (cosine, sine) pairs
+            groups = [] if weighting == "r_per_input" else [
+                (k, k + n2 // 2) for k in range(n2 // 2)]
+            groups += [(n2 + 2 * j, n2 + 2 * j + 1) for j in range(m2 // 2)]
+        if tune_gain:
+            groups.append((nz - 1,))
+        E = np.column_stack([np.isin(np.arange(nz), g).astype(float) for g in groups])
+        held = ~E.any(axis=1)
+        return cls(np.asarray(z_start, float), E, np.where(held, z_start, 0.0),
+                   weighting != "r_per_input")
+
+    def z(self, y) -> np.ndarray:
+        return self.base + self.E @ y
+
+    def y(self, z) -> np.ndarray:
+        """The variables closest to z (each group's mean of ln(weight))."""
+        return (self.E.T @ (np.asarray(z) - self.base)) / self.E.sum(axis=0)
 
 
 @dataclass(frozen=True)
@@ -705,6 +768,8 @@ def evaluate_weights(plants, t_matrix, q, r, *, rotor_speed: float, harmonic: in
 
 #: The paper's weight grid: Q = I, R = r I for these r (Fig. 2-25).
 PAPER_R_GRID = (0.0, 10.0, 100.0, 1000.0)
+#: The weightings of :func:`tune` (``weighting=``): which weights are its variables.
+WEIGHTINGS = ("component", "phase_invariant", "r_per_input")
 
 
 @dataclass(frozen=True)

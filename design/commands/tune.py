@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -24,6 +25,10 @@ def add_arguments(p):
                                      "study's, design.study.DEFAULT_ALPHA)")
     p.add_argument("--tune-gain", action="store_true",
                    help="also tune the loop gain alpha of C_c = -(2 alpha / T_rev) I")
+    p.add_argument("--weights", type=weighting, default="r-per-input", metavar="KIND",
+                   help="which weights are tuned: r-per-input (default: Q = I, one R "
+                        "weight per IBC harmonic), phase-invariant (one weight per output "
+                        "and per input), component (every diagonal entry of Q and R)")
     p.add_argument("--max-iter", type=ck.integer(low=0), default=100,
                    help="IPOPT iterations >= 0, over all rounds (default 100)")
     ck.add_model_arguments(p, drag_help="fuselage drag multiplier in [0, 10] (default: the "
@@ -33,6 +38,18 @@ def add_arguments(p):
     p.add_argument("--plot", type=ck.figure_file, default=None, metavar="FILE",
                    help="write the exponents before/after (PNG)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def weighting(text: str) -> str:
+    """``--weights``: a name of ``design.tuning.WEIGHTINGS`` with hyphens for
+    underscores (checked on use: the tuning module is imported only by ``tune``)."""
+    from design.tuning import WEIGHTINGS
+
+    name = text.replace("-", "_")
+    if name not in WEIGHTINGS:
+        choices = ", ".join(w.replace("_", "-") for w in WEIGHTINGS)
+        raise argparse.ArgumentTypeError(f"--weights must be one of {choices}, got {text!r}")
+    return name
 
 
 def parse_speeds(text, nominal: float) -> list[float]:
@@ -65,7 +82,7 @@ def run(args) -> int:
     grid, best_r, r_start = start.grid, start.best_r, start.r_start
     res = tune(plants, T, rotor_speed=omega, r0=np.full(T.shape[1], r_start),
                sigma_min=args.sigma_min, tune_gain=args.tune_gain, max_iter=args.max_iter,
-               alpha=alpha,
+               alpha=alpha, weighting=args.weights,
                labels=[f"{s:g} kts" for s in speeds])
     doc = {
         "Q": [float(v) for v in res.Q],
@@ -74,6 +91,7 @@ def run(args) -> int:
         "margin_after": float(res.margin_after),
         "converged": bool(res.converged),
         "feasible": bool(res.feasible),
+        "weighting": res.weighting,
         "alpha": float(res.alpha),
         "speeds_kts": speeds,
         "paper_grid_margins": {f"{r:g}": float(e.margin) for r, e in grid.items()},

@@ -175,3 +175,84 @@ def test_converged_needs_ipopt_success_and_an_unchanged_classification(problem):
     assert last_round.startswith(res.status) and "controller set changed" not in last_round
     short = tune(plant, T, rotor_speed=OMEGA, r0=100 * np.ones(2), max_iter=1)
     assert not short.converged and short.status == "Maximum_Iterations_Exceeded"
+
+
+
+def _rotations(angles) -> np.ndarray:
+    """Block diagonal of the 2 x 2 rotations by ``angles`` (one per (cosine, sine) pair
+    of adjacent entries)."""
+    out = np.zeros((2 * len(angles), 2 * len(angles)))
+    for k, a in enumerate(angles):
+        out[2 * k:2 * k + 2, 2 * k:2 * k + 2] = [[np.cos(a), -np.sin(a)],
+                                                 [np.sin(a), np.cos(a)]]
+    return out
+
+
+def test_phase_invariant_weights_make_the_gain_independent_of_the_azimuth_origin():
+    """Counting the azimuth from delta later rotates the (cosine, sine) pair of every
+    k/rev coefficient by k delta: the outputs' 4/rev rows ([c block; s block]) by
+    4 delta, the IBC inputs' 3, 4, 5/rev column pairs by 3, 4, 5 delta, T' = P_y T P_u^T.
+    With one weight per pair (P^T Q P = Q, P^T R P = R) the gain turns with them,
+    K' = P_u K P_y^T (docs/conventions.md); with different weights on a pair's
+    components it does not."""
+    from design.tuning import _Variables
+
+    rng = np.random.default_rng(3)
+    n, m = 3, 6
+    T = rng.standard_normal((2 * n, m))
+    delta = 0.37
+    swap = np.concatenate([[k, k + n] for k in range(n)])  # [c; s] blocks -> pairs
+    P_y = _rotations([4 * delta] * n)[np.ix_(np.argsort(swap), np.argsort(swap))]
+    P_u = _rotations([3 * delta, 4 * delta, 5 * delta])
+    for weighting in ("phase_invariant", "r_per_input"):
+        variables = _Variables.of(np.zeros(2 * n + m), 2 * n, m, False, weighting)
+        z = variables.z(rng.standard_normal(variables.E.shape[1]))
+        Q, R = np.diag(np.exp(z[:2 * n])), np.diag(np.exp(z[2 * n:]))
+        K, K_turned = hhc_gain(T, Q, R), hhc_gain(P_y @ T @ P_u.T, Q, R)
+        np.testing.assert_allclose(K_turned, P_u @ K @ P_y.T, atol=1e-12 * np.abs(K).max())
+    Q_split = np.diag(np.exp(rng.standard_normal(2 * n)))
+    K, K_turned = hhc_gain(T, Q_split, R), hhc_gain(P_y @ T @ P_u.T, Q_split, R)
+    assert np.abs(K_turned - P_u @ K @ P_y.T).max() > 1e-3 * np.abs(K).max()
+
+
+def test_weightings_map_their_variables():
+    from design.tuning import _Variables
+
+    start = np.log(np.arange(1.0, 14.0))  # 6 output weights, 6 input weights, alpha
+    pairs = _Variables.of(start, 6, 6, True, "phase_invariant")
+    assert pairs.E.shape == (13, 7) and pairs.q_free
+    y = pairs.y(start)  # each pair's mean of ln(weight)
+    np.testing.assert_allclose(y[0], (start[0] + start[3]) / 2)
+    np.testing.assert_allclose(y[3], (start[6] + start[7]) / 2)
+    np.testing.assert_allclose(y[6], start[12])  # the loop gain keeps its own variable
+    held = _Variables.of(start[:12], 6, 6, False, "r_per_input")
+    assert held.E.shape == (12, 3) and not held.q_free
+    z = held.z(np.zeros(3))
+    np.testing.assert_allclose(z[:6], start[:6])  # Q held at its start
+    np.testing.assert_allclose(z[6:], 0.0)
+    full = _Variables.of(start, 6, 6, True, "component")
+    np.testing.assert_array_equal(full.E, np.eye(13))
+
+
+@pytest.mark.parametrize("weighting", ["phase_invariant", "r_per_input"])
+def test_paired_weightings_keep_each_pair_equal(problem, weighting):
+    from design.tuning import controller_margin
+
+    plant, T = problem
+    # an unequal start is replaced by each pair's geometric mean: R = 10 here
+    res = tune(plant, T, rotor_speed=OMEGA, q0=[1.0, 1.0], r0=[1.0, 100.0], max_iter=30,
+               weighting=weighting)
+    assert res.weighting == weighting and res.feasible, res.message
+    np.testing.assert_allclose(res.margin_before,
+                               controller_margin(plant, T, 1.0, 10.0, rotor_speed=OMEGA),
+                               rtol=1e-12)
+    assert res.Q[0] == res.Q[1] and res.R[0] == res.R[1]
+    if weighting == "r_per_input":
+        np.testing.assert_array_equal(res.Q, [1.0, 1.0])
+    assert res.margin_after > res.margin_before
+
+
+def test_unknown_weighting_is_refused(problem):
+    plant, T = problem
+    with pytest.raises(ValueError, match="weighting must be one of"):
+        tune(plant, T, rotor_speed=OMEGA, weighting="diagonal")

@@ -21,21 +21,41 @@ R_GRID = PAPER_R_GRID  # the paper's Fig. 2-25 grid
 
 
 @pytest.fixture(scope="module")
-def tuned():
+def grid_start():
     from design.study import DEFAULT_ALPHA, prepare_speed
-    from design.tuning import evaluate_weights, paper_grid_start, tune
+    from design.tuning import paper_grid_start
 
     setup = prepare_speed(80.0, progress=False)
     T = np.asarray(setup.t_matrix.matrix)
+    start = paper_grid_start(setup.plant, T, rotor_speed=setup.model.rotor_speed,
+                             alpha=DEFAULT_ALPHA, r_grid=R_GRID)
+    return setup, T, start
+
+
+def _tuned(grid_start, **options):
+    from design.study import DEFAULT_ALPHA
+    from design.tuning import evaluate_weights, tune
+
+    setup, T, start = grid_start
     omega = setup.model.rotor_speed
-    start = paper_grid_start(setup.plant, T, rotor_speed=omega, alpha=DEFAULT_ALPHA,
-                             r_grid=R_GRID)
-    grid = start.grid
     res = tune(setup.plant, T, rotor_speed=omega, r0=np.full(T.shape[1], start.r_start),
-               alpha=DEFAULT_ALPHA, max_iter=12)
+               alpha=DEFAULT_ALPHA, **options)
     after = evaluate_weights(setup.plant, T, res.Q, res.R, rotor_speed=omega,
                              alpha=DEFAULT_ALPHA)
-    return setup, T, grid, res, after
+    return setup, T, start.grid, res, after
+
+
+@pytest.fixture(scope="module")
+def tuned(grid_start):
+    """One weight per harmonic component, a few iterations (no convergence asked)."""
+    return _tuned(grid_start, max_iter=12)
+
+
+@pytest.fixture(scope="module")
+def tuned_per_input(grid_start):
+    """Q = I and one weight per IBC harmonic, to convergence (``symrotor tune``'s
+    default, ``--weights r-per-input``)."""
+    return _tuned(grid_start, max_iter=100, weighting="r_per_input")
 
 
 def test_tuned_weights_beat_the_paper_grid(tuned):
@@ -48,6 +68,22 @@ def test_tuned_weights_beat_the_paper_grid(tuned):
             assert after.margin > e.margin, (r, e, after)
         else:  # r's loop destabilises a plant mode; the tuned loop does not
             assert max(after.others_max, -after.margin) < e.others_max, (r, e, after)
+
+
+def test_per_input_tuning_converges_above_the_paper_grid(tuned_per_input):
+    """Issue 18 item 3: IPOPT ends Solve_Succeeded or Solved_To_Acceptable_Level with
+    the study's classification unchanged (``converged``), the weights are feasible,
+    and the margin beats every feasible grid point (which have Q = I, R = r I: the
+    same family with one r for all inputs). The re-evaluation by evaluate_weights uses
+    the same RK4 monodromy: equal to round-off."""
+    _, _, grid, res, after = tuned_per_input
+    assert res.converged and res.feasible and after.feasible, res.message
+    assert res.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), res.status
+    np.testing.assert_allclose(after.margin, res.margin_after, rtol=1e-9)
+    np.testing.assert_array_equal(res.Q, np.ones(6))  # Q = I held
+    assert np.array_equal(res.R[0::2], res.R[1::2])  # one weight per (cos, sin) pair
+    best = max(e.margin for e in grid.values() if e.feasible)
+    assert after.margin > best, (after.margin, best)
 
 
 def test_tuned_loop_still_reduces_vibration(tuned):
@@ -76,6 +112,7 @@ def test_tune_command_json(capsys):
     assert {"Q", "R", "margin_before", "margin_after", "converged"} <= set(doc)
     assert len(doc["Q"]) == 6 and len(doc["R"]) == 6
     assert isinstance(doc["converged"], bool)
+    assert doc["weighting"] == "r_per_input"  # the default: Q = I, one r per IBC harmonic
     # the start is the best feasible point of the paper's grid (which r that is depends
     # on the physics: r = 100 before issue 13's power items, r = 0 with them)
     margins, feasible = doc["paper_grid_margins"], doc["paper_grid_feasible"]
