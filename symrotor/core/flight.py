@@ -12,12 +12,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .results import ResultIO
+
 __all__ = ["FlightCondition"]
 
 
 
 @dataclass(frozen=True)
-class FlightCondition:
+class FlightCondition(ResultIO):
     """Steady straight flight: airspeed, flight-path angle and sideslip.
 
     Parameters

@@ -6,10 +6,13 @@ A(t) = [[0, 1], [-k - 3 eps x*(t)^2, -c]], B = [0; b]; output y = x^2 + d u x:
 C = [2 x* + d u*, 0], D = d x*. These closed forms are the reference.
 """
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
 
+from symrotor.core.flight import FlightCondition
 from symrotor.core.model import SymbolicModel
 from symrotor.dynamics.linearization import LinearizedSystem, PeriodicOrbit, linearize
 
@@ -85,3 +88,13 @@ def test_saves_and_loads(tmp_path):
     back = LinearizedSystem.load(sys_.save(tmp_path / "lin.npz"))
     assert back.note == sys_.note and back.left_out_states == ("psi_f",)
     np.testing.assert_allclose(back.A(0.4), sys_.A(0.4))
+
+
+def test_saves_and_loads_its_flight_condition(tmp_path):
+    """A model linearized about a trim carries the trim's FlightCondition (what
+    ``symrotor linearize --save`` writes): it saves and loads back as one."""
+    condition = FlightCondition(41.2, flight_path_angle=0.05, sideslip=-0.02)
+    sys_ = dataclasses.replace(linearize(duffing_model(), orbit(), frame=None, n_samples=16),
+                               flight_condition=condition)
+    back = LinearizedSystem.load(sys_.save(tmp_path / "lin.npz"))
+    assert back.flight_condition == condition
