@@ -543,9 +543,17 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     variables = _Variables.of(np.log(np.concatenate([q0, r0] + ([[alpha]] if tune_gain
                                                                 else []))),
                               n2, m2, tune_gain, weighting)
-    y0 = variables.y(variables.start)
-    z0 = variables.z(y0)  # the start, pairs at their geometric mean
+    y0 = variables.y(variables.start)  # pairs at their geometric mean
     nz = y0.size
+    # IPOPT starts inside the bounds: weights outside exp(log_bounds) start on them, and
+    # the margin before is the one there (the message says how many were moved). The
+    # first output weight is fixed (below) and the loop gain has bounds of its own.
+    movable = np.arange(int(variables.q_free), nz - int(tune_gain))
+    inside = y0.copy()
+    inside[movable] = np.clip(y0[movable], *log_bounds)
+    n_moved = int(np.count_nonzero(inside != y0))
+    y0 = inside
+    z0 = variables.z(y0)
 
     best = {"margin": -np.inf, "z": None}  # best feasible point IPOPT evaluated
 
@@ -656,6 +664,11 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
     message = (f"IPOPT: {stats.get('return_status')} after {iterations} iterations in "
                f"{len(rounds)} round(s) [{'; '.join(rounds)}]; margin "
                f"{before['margin']:.4g} -> {after['margin']:.4g} 1/s{note}")
+    if n_moved:
+        low, high = np.exp(log_bounds)
+        message += (f"; {n_moved} starting weight(s) outside exp(log_bounds) = "
+                    f"[{low:.3g}, {high:.3g}] started on the bounds (widen log_bounds to "
+                    f"start there)")
     if not feasible:
         message += ("; constraints NOT met: "
                     f"max Re of non-controller exponents {after['others_max']:.4g} 1/s "

@@ -256,3 +256,16 @@ def test_unknown_weighting_is_refused(problem):
     plant, T = problem
     with pytest.raises(ValueError, match="weighting must be one of"):
         tune(plant, T, rotor_speed=OMEGA, weighting="diagonal")
+
+
+def test_a_start_outside_the_bounds_starts_on_them(problem):
+    """r0 below exp(log_bounds[0]) (here 1e-9 against 1e-4): IPOPT starts on the
+    bound, the margin before is the one there, and the message says so."""
+    from design.tuning import controller_margin
+
+    plant, T = problem
+    res = tune(plant, T, rotor_speed=OMEGA, r0=[1e-9, 1e-9], max_iter=0)
+    assert "2 starting weight(s) outside exp(log_bounds)" in res.message
+    np.testing.assert_allclose(res.margin_before,
+                               controller_margin(plant, T, 1.0, np.exp(-9.2),
+                                                 rotor_speed=OMEGA), rtol=1e-12)
