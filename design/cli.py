@@ -213,4 +213,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # ``python -m design.cli`` runs this file as __main__, a second copy of the module
+    # beside the design.cli that the commands import: call that one's main, whose
+    # pending JSON documents are the ones emit_json fills (else they went to stderr).
+    from design.cli import main as _imported_main
+
+    sys.exit(_imported_main())

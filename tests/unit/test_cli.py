@@ -33,3 +33,16 @@ def test_every_subcommand_has_help(capsys):
             main([name, "--help"])
         assert exc.value.code == 0
         assert f"usage: symrotor {name}" in capsys.readouterr().out
+
+
+def test_python_m_design_cli_prints_its_json_on_stdout():
+    """``python -m design.cli`` (this module as __main__, a second copy beside the one
+    the commands import) writes the --json document on stdout, as ``symrotor`` does;
+    before, it landed on stderr. A one-speed Campbell sweep in hover: cheap."""
+    import json
+
+    run = subprocess.run([sys.executable, "-m", "design.cli", "campbell", "--speeds",
+                          "0:0:10", "--json"], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(run.stdout)
+    assert doc and "{" not in run.stderr, run.stderr
