@@ -7,23 +7,29 @@ TSTAMP := $(VENV)/.installed-test
 
 .PHONY: demo test test-fast lint bench docs clean
 
-# The first run's install time (venv + pip) is recorded in .venv/.install-seconds; the
-# demo prints it in its breakdown.
+# The first run's install time (venv + pip) is recorded in .venv/.install-seconds by
+# whichever install target runs first (make demo or make test); the demo prints it in
+# its breakdown.
+define record_install_seconds
+	if [ -f $(VENV)/.install-started ]; then \
+	  echo "$$(date +%s.%N) $$(cat $(VENV)/.install-started)" | \
+	    awk '{printf "%.1f\n", $$1 - $$2}' > $(VENV)/.install-seconds; \
+	  rm -f $(VENV)/.install-started; fi
+endef
+
 $(PY):
 	start=$$(date +%s.%N); $(PYTHON) -m venv $(VENV) && echo $$start > $(VENV)/.install-started
 	$(PY) -m pip install --quiet --upgrade pip
 
 $(STAMP): $(PY) pyproject.toml
 	$(PY) -m pip install --quiet -e .
-	if [ -f $(VENV)/.install-started ]; then \
-	  echo "$$(date +%s.%N) $$(cat $(VENV)/.install-started)" | \
-	    awk '{printf "%.1f\n", $$1 - $$2}' > $(VENV)/.install-seconds; \
-	  rm -f $(VENV)/.install-started; fi
+	$(record_install_seconds)
 	touch $@
 
 # The optional extras are installed too: the suite tests python-control, xarray/zarr, Dask.
 $(TSTAMP): $(PY) pyproject.toml
 	$(PY) -m pip install --quiet -e ".[test,docs,control,dask]"
+	$(record_install_seconds)
 	touch $@ $(STAMP)
 
 demo: $(STAMP)
