@@ -134,9 +134,11 @@ def precompile(speeds_kts, *, model=None) -> CompileSchedule:
 
     The models of the speeds (the default helicopter, and its drag-scaled variants of
     PAPER_DRAG_SCALE) each need their Jacobians (for the trim and the linearization),
-    f and g (trim), and the rates of the closed-loop and open-loop simulations. Run one
-    after another as the study reaches them, the compiles leave a core idle; here they
-    run together, one compiler per CPU (``symrotor.compile.compiled_all``, the largest
+    f and g (trim), and the rates of the closed-loop simulations (with every output for
+    the first stage, with the measured ones for the others); the study runs no
+    open-loop simulation, so the rates without outputs are not compiled. Run one after
+    another as the study reaches them, the compiles leave a core idle; here they run
+    together, one compiler per CPU (``symrotor.compile.compiled_all``, the largest
     first), and the study then loads them from the cache.
     """
     from symrotor.core.compile import cache_info, compiled_all
@@ -157,7 +159,7 @@ def precompile(speeds_kts, *, model=None) -> CompileSchedule:
     for m in models.values():
         jac, *plain = m.functions_to_compile()
         jacobians.append(jac)
-        others += plain + rates_to_compile(m, CG_OUTPUTS) + rates_to_compile(m, ())[1:]
+        others += plain + rates_to_compile(m, CG_OUTPUTS)
     compiled_all(jacobians + others)  # the Jacobians (the longest compiles) first
     after = cache_info()
     return CompileSchedule(time.perf_counter() - t0, after.misses - before.misses,

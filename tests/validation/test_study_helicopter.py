@@ -200,3 +200,33 @@ def test_study_command_json_on_the_helicopter(capsys):
     assert doc["floquet_max_real"] < 0
     assert doc["torsion_max_real"] < 0
     assert doc["reduction_percent"]["p_dot"] > 60 and doc["reduction_percent"]["q_dot"] > 60
+
+
+@pytest.mark.slow
+def test_precompile_schedules_exactly_what_the_study_loads(monkeypatch, tmp_path):
+    """design.study.precompile (what ``symrotor demo`` runs first) compiles every
+    library the study then loads from the cache, and none that it does not (the demo's
+    first run pays for each; the plain open-loop rates were compiled and never used).
+    A fresh model, so that no library is already held in memory by earlier tests."""
+    import symrotor.core.compile as compile_module
+    from design.study import precompile, run_study
+
+    scheduled, loaded = [], []
+    real_all, real_load = compile_module.compiled_all, compile_module._load
+
+    def scheduling(funs, **options):
+        funs = list(funs)
+        scheduled.extend(f.name if isinstance(f.name, str) else f.name() for f in funs)
+        return real_all(funs, **options)
+
+    def loading(name, lib, expected=None):
+        loaded.append(name)
+        return real_load(name, lib, expected)
+
+    model = default_helicopter()
+    monkeypatch.setattr(compile_module, "compiled_all", scheduling)
+    precompile((SPEED_KTS,), model=model)
+    monkeypatch.setattr(compile_module, "_load", loading)
+    run_study(tmp_path, speeds_kts=(SPEED_KTS,), r_values=(0.0,), duration=0.3,
+              progress=False, model=model)
+    assert set(scheduled) == set(loaded), (sorted(scheduled), sorted(loaded))
