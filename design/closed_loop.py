@@ -172,25 +172,28 @@ def closed_loop(plant, compensator, *, n_samples: int | None = None) -> ClosedLo
     if int(n_samples) != n_samples or n_samples < 2:
         raise ValueError(f"n_samples must be an integer >= 2, got {n_samples}")
 
-    def matrices(t):
-        A, B, C, D = (np.asarray(m, dtype=float) for m in (plant.A(t), plant.B(t),
-                                                            plant.C(t), plant.D(t)))
-        A_c, B_c, C_c = (np.asarray(m, dtype=float) for m in (compensator.A(t),
-                                                               compensator.B(t),
-                                                               compensator.C(t)))
-        top, lower, corner = feedback_blocks(B[:, u_idx], C[y_idx, :],
-                                             D[np.ix_(y_idx, u_idx)], B_c, C_c, A_c)
-        A_e = np.block([[A, top], [lower, corner]])
-        B_e = np.vstack([B, B_c @ D[y_idx, :]])
-        C_e = np.vstack([np.hstack([C, D[:, u_idx] @ C_c]),
-                         np.hstack([np.zeros((nc, nx)), C_c])])
-        D_e = np.vstack([D, np.zeros((nc, D.shape[1]))])
-        return A_e, B_e, C_e, D_e
+    # All samples at once (the matrices of every sample time stacked on a first axis):
+    # one product of the harmonics' cos / sin table with each coefficient array, where
+    # a call per sample time cost the study's closed loops seconds each (the fixed-frame
+    # helicopter carries a few hundred harmonics, the closed loop about 1300 samples).
+    times = np.arange(int(n_samples)) * period / int(n_samples)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (plant.A(times), plant.B(times),
+                                                        plant.C(times), plant.D(times)))
+    A_c, B_c, C_c = (np.asarray(m, dtype=float) for m in (compensator.A(times),
+                                                           compensator.B(times),
+                                                           compensator.C(times)))
+    top, lower, corner = feedback_blocks(B[:, :, u_idx], C[:, y_idx, :],
+                                         D[:, y_idx][:, :, u_idx], B_c, C_c, A_c)
+    # np.block of stacked matrices joins along the last two axes: per sample time
+    A_e = np.block([[A, top], [lower, corner]])
+    B_e = np.block([[B], [B_c @ D[:, y_idx, :]]])
+    C_e = np.block([[C, D[:, :, u_idx] @ C_c], [np.zeros((times.size, nc, nx)), C_c]])
+    D_e = np.block([[D], [np.zeros((times.size, nc, D.shape[2]))]])
 
     # The compensator's states are the controller's (their roles name its modes).
     plant_roles = plant.state_roles or other_roles(plant.state_names)
-    system = PeriodicSystem.from_function(
-        matrices, period, int(n_samples),
+    system = PeriodicSystem.from_samples(
+        A_e, B_e, C_e, D_e, period=period,
         state_names=tuple(plant.state_names) + tuple(compensator.state_names),
         state_roles=plant_roles + tuple(StateRole("controller", name)
                                         for name in compensator.state_names),
