@@ -540,10 +540,9 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
                                  f"{labels[0]}, T error {k}", n_steps, n_params, alpha))
     open_loop = max(float(np.max(p.floquet().exponents.real)) for p in plants)
     ev = ClosedLoopEvaluator(cases, participation_threshold, rho)
-    variables = _Variables.of(np.log(np.concatenate([q0, r0] + ([[alpha]] if tune_gain
-                                                                else []))),
-                              n2, m2, tune_gain, weighting)
-    y0 = variables.y(variables.start)  # pairs at their geometric mean
+    z_given = np.log(np.concatenate([q0, r0] + ([[alpha]] if tune_gain else [])))
+    variables = _Variables.of(z_given, n2, m2, tune_gain, weighting)
+    y0 = variables.y(z_given)  # pairs at their geometric mean
     nz = y0.size
     # IPOPT starts inside the bounds: weights outside exp(log_bounds) start on them, and
     # the margin before is the one there (the message says how many were moved). The
@@ -697,7 +696,6 @@ class _Variables:
     """The log-weights z = [ln diag Q; ln diag R (; ln alpha)] as z = base + E y of the
     optimisation variables y (:func:`tune`'s ``weighting``)."""
 
-    start: np.ndarray
     E: np.ndarray
     base: np.ndarray
     q_free: bool
@@ -717,8 +715,7 @@ class _Variables:
             groups.append((nz - 1,))
         E = np.column_stack([np.isin(np.arange(nz), g).astype(float) for g in groups])
         held = ~E.any(axis=1)
-        return cls(np.asarray(z_start, float), E, np.where(held, z_start, 0.0),
-                   weighting != "r_per_input")
+        return cls(E, np.where(held, z_start, 0.0), weighting != "r_per_input")
 
     def z(self, y) -> np.ndarray:
         return self.base + self.E @ y

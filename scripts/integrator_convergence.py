@@ -62,11 +62,13 @@ def _errors(model, x0, inputs, runs) -> dict:
 
 def _innermost_station(model, point) -> dict:
     """r0/R, mu and the innermost station's smallest Mach number over the revolution."""
-    config = model.config
-    rotor = config.rotor
-    x_root = rotor.root_cutout
-    gauss = np.polynomial.legendre.leggauss(int(rotor.n_span_points))[0][0]
-    r0 = x_root + (1.0 - x_root) * (gauss + 1.0) / 2.0
+    from symrotor.physics.aerodynamics import gauss_legendre
+
+    rotor = model.config.rotor
+    # the stations as the blade Functions place them (symrotor.physics.rotor)
+    radii, _ = gauss_legendre(int(rotor.n_span_points), rotor.root_cutout * rotor.radius,
+                              rotor.radius)
+    r0 = radii[0] / rotor.radius
     flow = model.info["section_flow"]
     times = np.linspace(0.0, model.revolution_period, 360, endpoint=False)
     orbit = np.asarray(point.orbit(times))

@@ -177,7 +177,6 @@ def test_converged_needs_ipopt_success_and_an_unchanged_classification(problem):
     assert not short.converged and short.status == "Maximum_Iterations_Exceeded"
 
 
-
 def _rotations(angles) -> np.ndarray:
     """Block diagonal of the 2 x 2 rotations by ``angles`` (one per (cosine, sine) pair
     of adjacent entries)."""
