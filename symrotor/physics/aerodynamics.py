@@ -61,6 +61,7 @@ __all__ = [
     "gauss_legendre",
     "inflow_angle_of_attack",
     "quasi_steady_section_loads",
+    "section_pitch_rate",
 ]
 
 
@@ -577,6 +578,35 @@ class SectionContribution:
     profile_power: ca.SX = 0.0
 
 
+def section_pitch_rate(lagrangian, section) -> ca.SX:
+    """The section's inertial rotation rate about its deformed span axis [rad/s], nose up.
+
+    By definition ``(d chord / dt) . chord_normal``. With ``chord = cos(theta) lead +
+    sin(theta) normal`` and ``chord_normal = -sin(theta) lead + cos(theta) normal``
+    (``SectionPoint``'s convention) and (lead, normal) orthonormal, so that
+    ``(d lead / dt) . lead = (d normal / dt) . normal = 0`` and ``(d normal / dt) . lead
+    = -(d lead / dt) . normal``, it is ``theta_dot + (d lead / dt) . normal``: the pitch
+    rate plus the frame's rotation rate about the span. That form does not differentiate
+    the pitch rotation (the expression of the definition took a third of a rotor
+    station's graph); tests/unit/test_section_contribution.py checks both agree.
+
+    Parameters
+    ----------
+    lagrangian : symrotor.lagrange.Lagrangian
+        Its kinematics give the rates (``inertial_rate``, ``rate_in_body_axes``).
+    section : symrotor.kinematics.SectionPoint
+    """
+    return lagrangian.rate_in_body_axes(section.pitch) \
+        + ca.dot(lagrangian.inertial_rate(section.lead), section.normal)
+
+
+def _symmetric_outer(scaled_row, row):
+    """``scaled_row' row`` for a row ``scaled_row`` proportional to ``row`` (so the product
+    is symmetric): the upper triangle computed, the lower one the same expressions."""
+    full = ca.mtimes(scaled_row.T, row)
+    return ca.triu(full) + ca.triu(full, False).T
+
+
 def add_section_aerodynamics(lagrangian, section, air_velocity, geometry: SectionGeometry,
                              density, speed_of_sound, airfoil, terms=None,
                              weight=1.0) -> SectionContribution:
@@ -603,10 +633,10 @@ def add_section_aerodynamics(lagrangian, section, air_velocity, geometry: Sectio
     Notes
     -----
     The section's pitch rate is its inertial rotation rate about the deformed span
-    axis, ``(d chord / dt) . chord_normal``, from the Lagrangian's kinematics: it
-    includes the root pitch rate of the azimuth-dependent controls, the elastic
-    torsion rate, the rotation of the span axis by flap slope and precone (the shaft
-    rate's component along the span) and the body rates. The forces act at the
+    axis, ``(d chord / dt) . chord_normal`` (:func:`section_pitch_rate`), from the
+    Lagrangian's kinematics: it includes the root pitch rate of the azimuth-dependent
+    controls, the elastic torsion rate, the rotation of the span axis by flap slope and
+    precone (the shaft rate's component along the span) and the body rates. The forces act at the
     elastic-axis point together with their moment about it, which is the virtual
     power of forces applied at their chord points. Apparent mass
     (:func:`apparent_mass`): the air's force ``-m_a a_n`` at the mid-chord, with a_n the
@@ -624,7 +654,7 @@ def add_section_aerodynamics(lagrangian, section, air_velocity, geometry: Sectio
     lag = lagrangian
     vel = lag.velocity(section.position)
     v_rel = vel - air_velocity
-    theta_dot = ca.dot(lag.inertial_rate(section.chord), section.chord_normal)
+    theta_dot = section_pitch_rate(lag, section)
     loads = quasi_steady_section_loads(ca.dot(v_rel, section.lead),
                                        ca.dot(v_rel, section.normal), section.pitch,
                                        theta_dot, geometry, density, speed_of_sound,
@@ -648,11 +678,15 @@ def add_section_aerodynamics(lagrangian, section, air_velocity, geometry: Sectio
         # all speeds, the free body's (fuselage) too: the air's force on the section
         # reacts on the hub, so the fuselage rows must carry it (Newton's third law;
         # the symmetric mass matrix m_a J^T J is the virtual power of -m_a a_n)
-        mass = weight * (m_a * ca.mtimes(j_n.T, j_n) + i_a * ca.mtimes(j_pitch.T, j_pitch))
-        force_rate = -weight * m_a * ca.mtimes(section.chord_normal, j_n)
-        arm = offset * section.chord
-        moment_rate = ca.horzcat(*[cross(arm, force_rate[:, k]) for k in range(n_w)]) \
-            - weight * i_a * ca.mtimes(section.span, j_pitch)
+        # Each term is a scaled outer product: the scale goes on one factor (n_w
+        # products instead of n_w^2), the matrix's lower triangle reuses the upper
+        # one's expressions, and arm x (f j_k) is formed as (arm x f) j_k.
+        mass = (_symmetric_outer((weight * m_a) * j_n, j_n)
+                + _symmetric_outer((weight * i_a) * j_pitch, j_pitch))
+        normal_force = (-weight * m_a) * section.chord_normal
+        force_rate = ca.mtimes(normal_force, j_n)
+        moment_rate = ca.mtimes(cross(offset * section.chord, normal_force), j_n) \
+            - ca.mtimes((weight * i_a) * section.span, j_pitch)
     return SectionContribution(loads=loads, force=force, moment=weight * loads.moment
                                * section.span, mass=mass, force_rate=force_rate,
                                moment_rate=moment_rate,

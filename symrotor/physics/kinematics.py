@@ -101,7 +101,9 @@ class SectionPoint:
         normal (up). U_T and U_P are resolved on ``lead`` and ``normal``.
     chord, chord_normal : SX (3,)
         Chord direction towards the leading edge and its normal after pitch, in the
-        deformed frame (aerodynamic moment axis is ``span``).
+        deformed frame (aerodynamic moment axis is ``span``): ``cos(pitch) lead +
+        sin(pitch) normal`` and ``-sin(pitch) lead + cos(pitch) normal`` (the section's
+        pitch rate, ``symrotor.aerodynamics.section_pitch_rate``, relies on it).
     inertial_chord : SX (3,)
         Chord direction towards the leading edge rotated by the pitch only (used for
         the inertia points, see the module docstring).
