@@ -16,12 +16,15 @@ CasADi's B-spline node, best of interleaved rounds on batches of states; and the
 accuracy of the 72-step run against the same run at 288 steps per revolution (RK4's
 error falls 256x from 72 to 288 steps, so the finer run is the reference to better
 than 1 % of the coarse run's error); and the fixed-step eighth-order Dormand-Prince
-scheme (``method="dop853"``) at its default 16 steps per revolution against the same
-reference and RK4, by CPU time of interleaved rounds. The accuracy comparison is
-repeated in trimmed flight (80 kt and 50 kt, with a smooth 1 deg collective doublet
+scheme (``method="dop853"``) at its default 16 steps per revolution and the sixth-order
+Adams-Bashforth-Moulton pair (``method="adams"``, two evaluations a step) at its default
+84 against the same reference (at the times the grids share: every step of RK4 and
+DOP853, every seventh of Adams) and RK4, by CPU time of interleaved rounds. The accuracy
+comparison is repeated in trimmed flight (80 kt and 50 kt, with a smooth 1 deg collective doublet
 from 1 to 3 s), where the states stay near the trimmed orbit instead of diving away: at
 80 kt the innermost aerodynamic station passes close to the reverse-flow boundary,
 which limits DOP853's accuracy; at 50 kt it does not (scripts/integrator_convergence.py).
+There the schemes are compared once per revolution and at every time the grids share.
 
 Uses ``symrotor.default_helicopter()`` when it exists, else a stand-in of similar
 size (benchmarks/model.py says which). No trim: the run starts from a plausible
@@ -32,6 +35,7 @@ Run: ``.venv/bin/python benchmarks/simulate.py``.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -147,11 +151,24 @@ LOW_TRIM_SPEED = 25.7
 DOUBLET_DEG = 1.0  # [deg] collective, one period of a sine from 1 to 3 s (sin^2 window)
 
 
+def grid_difference(states, steps_per_rev: int, fine, fine_steps_per_rev: int,
+                    per_revolution: bool = False) -> float:
+    """Largest state difference [fraction of the fine run's largest state] at the times
+    both grids share (every 1/gcd of a revolution; once per revolution if
+    ``per_revolution``)."""
+    common = 1 if per_revolution else math.gcd(steps_per_rev, fine_steps_per_rev)
+    ours = states[::steps_per_rev // common]
+    theirs = fine[::fine_steps_per_rev // common]
+    n = min(len(ours), len(theirs))
+    return float(np.max(np.abs(ours[:n] - theirs[:n])) / np.max(np.abs(fine)))
+
+
 def trimmed_flight_errors(model, speed: float = TRIM_SPEED) -> dict:
     """Largest state difference [fraction of the largest state] over 8 s from the trim
     at ``speed`` [m/s] with a smooth collective doublet, against RK4 at 288 steps per
-    revolution, for RK4 at 72 and DOP853 at its default count, compared once per
-    revolution."""
+    revolution, for RK4 at 72 and DOP853 and Adams at their default counts, compared
+    once per revolution (keys by method) and at every time the grids share (keys
+    ``"<method>_within_revolution"``)."""
     import casadi as ca
 
     from trim.solver import trim
@@ -167,19 +184,16 @@ def trimmed_flight_errors(model, speed: float = TRIM_SPEED) -> dict:
     du = np.zeros(model.n_inputs)
     du[model.input_names.index("theta0")] = np.radians(DOUBLET_DEG)
     inputs = ca.Function("doublet", [t], [ca.DM(point.inputs) + ca.DM(du) * window])
-    runs = {"reference": ("rk4", REFERENCE_STEPS_PER_REV), "rk4": ("rk4", STEPS_PER_REV),
-            "dop853": ("dop853", DEFAULT_STEPS_PER_REV["dop853"])}
-    per_rev = {}
-    for key, (method, n) in runs.items():
-        res = simulate(model, x0, FLIGHT_SECONDS, inputs, method=method, steps_per_rev=n,
-                       progress=False)
-        per_rev[key] = res.states[::n]
-    ref = per_rev.pop("reference")
-    scale = np.max(np.abs(ref))
+    fine = simulate(model, x0, FLIGHT_SECONDS, inputs, steps_per_rev=REFERENCE_STEPS_PER_REV,
+                    progress=False).states
     errors = {}
-    for key, states in per_rev.items():
-        n_common = min(len(states), len(ref))
-        errors[key] = float(np.max(np.abs(states[:n_common] - ref[:n_common])) / scale)
+    for method, n in (("rk4", STEPS_PER_REV), ("dop853", DEFAULT_STEPS_PER_REV["dop853"]),
+                      ("adams", DEFAULT_STEPS_PER_REV["adams"])):
+        states = simulate(model, x0, FLIGHT_SECONDS, inputs, method=method, steps_per_rev=n,
+                          progress=False).states
+        errors[method] = grid_difference(states, n, fine, REFERENCE_STEPS_PER_REV, True)
+        errors[f"{method}_within_revolution"] = grid_difference(states, n, fine,
+                                                                REFERENCE_STEPS_PER_REV)
     return errors
 
 
@@ -187,9 +201,17 @@ def _trimmed_summary(errors: dict, speed: float) -> dict:
     """The JSON entry of one trimmed-flight comparison (empty when it was not run)."""
     if not errors:
         return {}
-    return {"speed_m_s": speed, "rk4_max_state_rel_diff": errors["rk4"],
-            "dop853_max_state_rel_diff": errors["dop853"],
-            "dop853_as_accurate_as_rk4": errors["dop853"] <= errors["rk4"]}
+    summary = {"speed_m_s": speed, "rk4_max_state_rel_diff": errors["rk4"],
+               "dop853_max_state_rel_diff": errors["dop853"],
+               "dop853_as_accurate_as_rk4": errors["dop853"] <= errors["rk4"]}
+    for method in ("rk4", "dop853", "adams"):
+        summary[f"{method}_max_state_rel_diff"] = errors[method]
+        summary[f"{method}_max_state_rel_diff_within_revolution"] = errors[
+            f"{method}_within_revolution"]
+    summary["adams_as_accurate_as_rk4"] = errors["adams"] <= errors["rk4"]
+    summary["adams_as_accurate_as_rk4_within_revolution"] = (
+        errors["adams_within_revolution"] <= errors["rk4_within_revolution"])
+    return summary
 
 
 def main() -> dict:
@@ -221,33 +243,52 @@ def main() -> dict:
     # The eighth-order Dormand-Prince scheme at its default step count: fewer evaluations
     # (12 x 16 = 192 per revolution against RK4's 4 x 72 = 288) for the same accuracy
     # against the same reference; CPU times of interleaved rounds (the machine is shared).
-    n_dop = DEFAULT_STEPS_PER_REV["dop853"]
-    dop = simulate(model, x0, FLIGHT_SECONDS, u0, method="dop853", progress=False)
-    on_dop = fine.states[::REFERENCE_STEPS_PER_REV // n_dop]
-    n_common = min(len(on_dop), len(dop.states))
-    diff_dop = float(np.max(np.abs(on_dop[:n_common] - dop.states[:n_common])) / scale)
-    cpu = {"rk4": [], "dop853": []}
+    # Adams-Bashforth-Moulton at its default count: two evaluations a step (2 x 84 = 168
+    # per revolution), compared at the times its grid shares with the reference's.
+    n_dop, n_adams = DEFAULT_STEPS_PER_REV["dop853"], DEFAULT_STEPS_PER_REV["adams"]
+    diff_dop, diff_adams = (
+        grid_difference(simulate(model, x0, FLIGHT_SECONDS, u0, method=method,
+                                 progress=False).states, n, fine.states,
+                        REFERENCE_STEPS_PER_REV)
+        for method, n in (("dop853", n_dop), ("adams", n_adams)))
+    cpu = {"rk4": [], "dop853": [], "adams": []}
+    wall_of = {}
     for _ in range(REPEATS):
         for method in cpu:
-            start = time.process_time()
+            start, start_wall = time.process_time(), time.perf_counter()
             simulate(model, x0, FLIGHT_SECONDS, u0, method=method, progress=False)
             cpu[method].append(time.process_time() - start)
-    cpu_rk4, cpu_dop = min(cpu["rk4"]), min(cpu["dop853"])
+            if cpu[method][-1] == min(cpu[method]):
+                wall_of[method] = time.perf_counter() - start_wall
+    cpu_rk4, cpu_dop, cpu_adams = min(cpu["rk4"]), min(cpu["dop853"]), min(cpu["adams"])
     print(f"dop853 at {n_dop} steps/rev: largest state difference against {REFERENCE_STEPS_PER_REV}"
           f" steps/rev {diff_dop:.1e} of the largest state (RK4 at {STEPS_PER_REV}: "
           f"{diff_fine:.1e}); CPU {cpu_dop:.3f} s against RK4's {cpu_rk4:.3f} s "
           f"({cpu_rk4 / cpu_dop:.2f}x), {FLIGHT_SECONDS / cpu_dop:.1f} x real time by CPU "
           f"(RK4 {FLIGHT_SECONDS / cpu_rk4:.1f} x), best of {REPEATS} interleaved rounds")
+    print(f"adams at {n_adams} steps/rev: largest state difference against "
+          f"{REFERENCE_STEPS_PER_REV} steps/rev {diff_adams:.1e} of the largest state at the "
+          f"{math.gcd(n_adams, REFERENCE_STEPS_PER_REV)} times per revolution the grids share "
+          f"(RK4 at {STEPS_PER_REV}: {diff_fine:.1e}); CPU {cpu_adams:.3f} s "
+          f"({cpu_rk4 / cpu_adams:.2f}x less than RK4), {FLIGHT_SECONDS / cpu_adams:.1f} x real "
+          f"time by CPU, {FLIGHT_SECONDS / wall_of['adams']:.1f} x by wall (target "
+          f"{TARGET_REALTIME_FACTOR:g}), same rounds")
     per_solver, trimmed, trimmed_low = {}, {}, {}
     if "default_helicopter" in label:
         trimmed = trimmed_flight_errors(model)
         trimmed_low = trimmed_flight_errors(model, LOW_TRIM_SPEED)
         for speed, errors in ((TRIM_SPEED, trimmed), (LOW_TRIM_SPEED, trimmed_low)):
-            verdict = "as accurate" if errors["dop853"] <= errors["rk4"] else "less accurate"
+            verdict = {m: "as accurate" if errors[m] <= errors["rk4"] else "less accurate"
+                       for m in ("dop853", "adams")}
             print(f"trimmed flight ({speed:g} m/s, {DOUBLET_DEG:g} deg collective doublet), "
                   f"largest state difference against RK4 at {REFERENCE_STEPS_PER_REV} "
                   f"steps/rev, once per revolution: RK4 at {STEPS_PER_REV} "
-                  f"{errors['rk4']:.1e}, dop853 at {n_dop} {errors['dop853']:.1e} ({verdict})")
+                  f"{errors['rk4']:.1e}, dop853 at {n_dop} {errors['dop853']:.1e} "
+                  f"({verdict['dop853']}), adams at {n_adams} {errors['adams']:.1e} "
+                  f"({verdict['adams']}); at every time the grids share: RK4 "
+                  f"{errors['rk4_within_revolution']:.1e}, dop853 "
+                  f"{errors['dop853_within_revolution']:.1e}, adams "
+                  f"{errors['adams_within_revolution']:.1e}")
         per_solver = per_solver_costs(x0, u0)
         for solver, cost in per_solver.items():
             if cost["simulate_cpu_s"] is None:
@@ -302,6 +343,14 @@ def main() -> dict:
                           "speedup_vs_rk4_cpu": cpu_rk4 / cpu_dop,
                           "realtime_factor_cpu": FLIGHT_SECONDS / cpu_dop,
                           "as_accurate_as_rk4": diff_dop <= diff_fine},
+               "adams": {"steps_per_rev": n_adams, "max_state_rel_diff_vs_reference": diff_adams,
+                         "cpu_s": cpu_adams, "wall_s": wall_of["adams"], "rk4_cpu_s": cpu_rk4,
+                         "speedup_vs_rk4_cpu": cpu_rk4 / cpu_adams,
+                         "realtime_factor_cpu": FLIGHT_SECONDS / cpu_adams,
+                         "realtime_factor_wall": FLIGHT_SECONDS / wall_of["adams"],
+                         "target_realtime_factor_met_cpu":
+                             FLIGHT_SECONDS / cpu_adams >= TARGET_REALTIME_FACTOR,
+                         "as_accurate_as_rk4": diff_adams <= diff_fine},
                "trimmed_flight": _trimmed_summary(trimmed, TRIM_SPEED),
                "trimmed_flight_50kt": _trimmed_summary(trimmed_low, LOW_TRIM_SPEED)}
     print(json.dumps(summary))

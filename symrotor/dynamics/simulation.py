@@ -21,6 +21,12 @@ its evaluations; benchmarks/simulate.py). How it is made fast:
   rotor) into one CasADi Function around the compiled rates, called from Python once
   per chunk on preallocated buffers, so the inner loop never returns to Python.
 
+``method="adams"`` marches with the sixth-order Adams-Bashforth-Moulton pair in PECE
+mode (:class:`AdamsPredictorCorrector`, 84 steps per revolution by default): two
+evaluations a step whatever the order, the second one giving the outputs at the next
+step's start; the run's first five steps are DOP853 steps of the same length (the
+history), a last step shortened to land on ``t_final`` an RK4 step.
+
 ``method="cvodes"`` uses CasADi's CVODES integrator instead (variable step, for
 comparison; outputs at the same points).
 
@@ -60,6 +66,7 @@ from symrotor.core.results import ResultIO
 
 __all__ = ["FeedbackLaw", "STEPS_PER_REV", "SimulationError", "SimulationResult",
            "ExplicitRungeKutta", "RUNGE_KUTTA_SCHEMES", "DEFAULT_STEPS_PER_REV",
+           "AdamsPredictorCorrector", "ADAMS_SCHEMES", "ADAMS_STARTER",
            "rates_to_compile", "simulate"]
 
 #: Fixed Runge-Kutta steps per rotor revolution of every simulation by default (5 deg of
@@ -139,6 +146,84 @@ class _SchemesByName(Mapping):
 
 #: The fixed-step schemes of :func:`simulate` by ``method`` name.
 RUNGE_KUTTA_SCHEMES = _SchemesByName({"rk4": _classical_rk4, "dop853": _dormand_prince_8})
+
+
+def _lagrange_integrals(nodes) -> tuple:
+    """Integrals over [0, 1] of the Lagrange basis polynomials on ``nodes`` (in steps),
+    in exact rational arithmetic: the weights of an Adams formula."""
+    from fractions import Fraction
+
+    weights = []
+    for j, node in enumerate(nodes):
+        poly = [Fraction(1)]  # coefficients, lowest degree first
+        for i, other in enumerate(nodes):
+            if i != j:  # times (s - other) / (node - other)
+                scale = Fraction(node - other)
+                poly = [(a - other * b) / scale
+                        for a, b in zip([Fraction(0), *poly], [*poly, Fraction(0)], strict=True)]
+        weights.append(sum(c / (k + 1) for k, c in enumerate(poly)))
+    return tuple(weights)
+
+
+@dataclass(frozen=True)
+class AdamsPredictorCorrector:
+    """A fixed-step Adams-Bashforth-Moulton pair in PECE mode.
+
+    One step of length h from ``x_n``, with ``f_j`` the rates at the earlier step starts
+    ``t_j = t_n - (n - j) h`` (Hairer, Norsett & Wanner, Solving Ordinary Differential
+    Equations I, 2nd ed., Springer 1993, sec. III.1)::
+
+        predict   x* = x_n + h sum_j beta_j f_(n-j)                   (Adams-Bashforth)
+        evaluate  f* = f(x*, t_n + h)
+        correct   x_(n+1) = x_n + h (gamma_0 f* + sum_(j>=1) gamma_j f_(n+1-j))
+                                                                         (Adams-Moulton)
+        evaluate  f_(n+1) = f(x_(n+1), t_n + h)
+
+    Two evaluations per step whatever the order (the last one also gives the outputs at
+    the next step's start); the weights integrate the polynomial through the rates at
+    the nodes over the step (:func:`_lagrange_integrals`).
+
+    Attributes
+    ----------
+    name : str
+    beta : tuple of float
+        Predictor weights of f_n, f_(n-1), ... (newest first).
+    gamma : tuple of float
+        Corrector weights of f*, f_n, f_(n-1), ...
+    order : int
+        Order of the PECE pair (the corrector's).
+    source : str
+    """
+
+    name: str
+    beta: tuple
+    gamma: tuple
+    order: int
+    source: str
+
+    @property
+    def history(self) -> int:
+        """Number of earlier rates a step needs (f_n back to f_(n-history+1))."""
+        return max(len(self.beta), len(self.gamma) - 1)
+
+
+def _adams_bashforth_moulton(steps: int) -> AdamsPredictorCorrector:
+    """The ``steps``-step Adams-Bashforth predictor (order ``steps``) with the
+    ``steps``-step Adams-Moulton corrector (order ``steps + 1``)."""
+    beta = _lagrange_integrals([-j for j in range(steps)])
+    gamma = _lagrange_integrals([1 - j for j in range(steps + 1)])
+    return AdamsPredictorCorrector(
+        "adams", tuple(float(b) for b in beta), tuple(float(g) for g in gamma), steps + 1,
+        f"Adams-Bashforth {steps}-step predictor, Adams-Moulton {steps}-step corrector, "
+        "PECE (Hairer, Norsett & Wanner 1993, sec. III.1)")
+
+
+#: The fixed-step multistep schemes of :func:`simulate` by ``method`` name: ``"adams"``,
+#: the sixth-order Adams-Bashforth-Moulton pair (5 steps).
+ADAMS_SCHEMES = {"adams": _adams_bashforth_moulton(5)}
+#: The one-step scheme that starts a multistep run: its first ``history`` steps at the
+#: same step length (eighth order, so that they add nothing to the run's error).
+ADAMS_STARTER = "dop853"
 #: Steps per revolution of each scheme by default: RK4's 72 (5 deg), and for DOP853 the
 #: count at which it is as accurate on benchmarks/simulate.py's flight from an untrimmed
 #: start (5.8e-6 of the largest state over 8 s against 1.5e-5 for RK4 at 72, both against
@@ -147,7 +232,14 @@ RUNGE_KUTTA_SCHEMES = _SchemesByName({"rk4": _classical_rk4, "dop853": _dormand_
 #: aerodynamic station passes close to the reverse-flow boundary there, a fast feature
 #: no fixed step of 16-32 per revolution resolves; at 50 kt it is more accurate than RK4
 #: at 72 (README, simulation; scripts/integrator_convergence.py).
-DEFAULT_STEPS_PER_REV = {"rk4": STEPS_PER_REV, "dop853": 16}
+#: For Adams (two evaluations a step), 84: on the same benchmark as accurate as RK4 at 72
+#: in its three flights (untrimmed: 4.9e-6 against 1.5e-5; trimmed at 80 kt with the
+#: doublet 8.3e-7 against 9.3e-7 once per revolution, 9.4e-7 for both at the 12 times a
+#: revolution its grid shares with the reference's; at 50 kt 5.0e-8 against 5.1e-7) with
+#: 168 instead of 288 evaluations per revolution. Near trim at 80 kt it is not uniformly
+#: so: kicked from the trim (scripts/integrator_convergence.py's case) 7.4e-7 against
+#: RK4's 5.0e-7, and finer steps (96) barely help (the same innermost station).
+DEFAULT_STEPS_PER_REV = {"rk4": STEPS_PER_REV, "dop853": 16, "adams": 84}
 
 #: Steps per chunk (one compiled call) for models without a rotor.
 CHUNK_STEPS_NO_ROTOR = 256
@@ -235,7 +327,7 @@ class SimulationResult(ResultIO):
         ``"finished"`` or ``"non-finite state"`` / ``"integrator failure"``.
     message : str
     method : str
-        ``"rk4"``, ``"dop853"`` or ``"cvodes"``.
+        ``"rk4"``, ``"dop853"``, ``"adams"`` or ``"cvodes"``.
     step : float [s]
         Nominal time step (output spacing).
     model_name : str
@@ -503,6 +595,23 @@ def _model_rates(model: SymbolicModel, *selections: tuple) -> list:
     return [per_model[s] for s in selections]
 
 
+def _stage_functions(model: SymbolicModel, plan: _InputPlan):
+    """(record_stage, rate_stage, n_aug) of the augmented state X = (x, xc): record_stage
+    (X, t, u_base) -> (Xdot, y, u) with every output, rate_stage (X, t, u_base) -> Xdot
+    evaluating only the outputs a feedback law measures; both around the compiled rates."""
+    law = plan.function if plan.kind == "feedback" else None
+    measured = tuple(law.output_names) if law else ()
+    with_outputs, rates_only = _model_rates(model, tuple(model.output_names), measured)
+    inputs, rate, y, u, n_aug = _closed_loop_graph(
+        model, plan, lambda x, u, t: tuple(with_outputs(x, u, t)), model.output_names)
+    record_stage = ca.Function("record_stage", inputs, [rate, y, u])
+    inputs, rate, *_ = _closed_loop_graph(
+        model, plan,
+        lambda x, u, t: tuple(rates_only(x, u, t)) if measured else (rates_only(x, u, t), None),
+        measured)
+    return record_stage, ca.Function("rate_stage", inputs, [rate]), n_aug
+
+
 def _rk_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
               scheme: ExplicitRungeKutta):
     """(chunk, record_stage): chunk (X0, D) -> (X, Y, U) runs ``n_steps`` steps of
@@ -520,17 +629,7 @@ def _rk_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
     C compiler then runs once per model instead of once per input kind, feedback law
     and gain.
     """
-    law = plan.function if plan.kind == "feedback" else None
-    measured = tuple(law.output_names) if law else ()
-    with_outputs, rates_only = _model_rates(model, tuple(model.output_names), measured)
-    inputs, rate, y, u, n_aug = _closed_loop_graph(
-        model, plan, lambda x, u, t: tuple(with_outputs(x, u, t)), model.output_names)
-    record_stage = ca.Function("record_stage", inputs, [rate, y, u])
-    inputs, rate, *_ = _closed_loop_graph(
-        model, plan,
-        lambda x, u, t: tuple(rates_only(x, u, t)) if measured else (rates_only(x, u, t), None),
-        measured)
-    rate_stage = ca.Function("rate_stage", inputs, [rate])
+    record_stage, rate_stage, n_aug = _stage_functions(model, plan)
     nu = model.n_inputs
     times = scheme.stage_times
     X = ca.MX.sym("X", n_aug)
@@ -554,14 +653,49 @@ def _rk_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
 _chunk_cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _cached_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
-                  scheme: ExplicitRungeKutta):
+def _cached_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int, scheme,
+                  build=None):
+    """``build(model, plan, n_steps, scheme)`` (default :func:`_rk_chunk`), once per
+    model, input plan, chunk length and scheme."""
     # Keep the plan's function object in the value so that its id stays unique.
     per_model = _chunk_cache.setdefault(model, {})
     key = (*plan.key, n_steps, scheme.name)
     if key not in per_model:
-        per_model[key] = (_rk_chunk(model, plan, n_steps, scheme), plan.function)
+        per_model[key] = ((build or _rk_chunk)(model, plan, n_steps, scheme), plan.function)
     return per_model[key][0]
+
+
+def _adams_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
+                 scheme: AdamsPredictorCorrector):
+    """(chunk, record_stage): chunk (Z0, D) -> (Z, Y, U) runs ``n_steps`` PECE steps of
+    ``scheme``; record_stage as in :func:`_rk_chunk`.
+
+    Z = [X_n, f_n, f_(n-1), ..., f_(n-history+1)] (n_aug x (1 + history)) carries the
+    state and the earlier rates from step to step; column k of D is [t_k, h_k,
+    u_base(t_k + h_k)]; block k of Z (its 1 + history columns) is the accumulator after
+    step k, columns k of Y and U the outputs and inputs at t_k + h_k, from the step's
+    second evaluation (the next step's start). A zero-length step leaves X unchanged.
+    """
+    # Both evaluations call the rates with every output (the predicted state's outputs
+    # are dropped): alternating with the rates-only library cost about 6 us a step more
+    # on the default helicopter (26 against 32 us for the pair), the two libraries
+    # evicting each other from the caches.
+    record_stage, _, n_aug = _stage_functions(model, plan)
+    nu, history = model.n_inputs, scheme.history
+    Z = ca.MX.sym("Z", n_aug, 1 + history)
+    d = ca.MX.sym("d", 2 + nu)
+    t, h, u_end = d[0], d[1], d[2:]
+    X, rates = Z[:, 0], Z[:, 1:]
+    beta, gamma = ca.DM(scheme.beta), ca.DM(scheme.gamma[1:])
+    x_pred = X + h * ca.mtimes(rates[:, :beta.numel()], beta)
+    f_pred = record_stage.call([x_pred, t + h, u_end], True, False)[0]
+    X_next = X + h * (scheme.gamma[0] * f_pred + ca.mtimes(rates[:, :gamma.numel()], gamma))
+    f_next, y, u = record_stage.call([X_next, t + h, u_end], True, False)
+    step = ca.Function(f"{scheme.name}_step", [Z, d],
+                       [ca.horzcat(X_next, f_next, rates[:, :history - 1]), y, u])
+    label = re.sub(r"\W", "_", model.name)
+    return (step.mapaccum(f"sim_{label}_{plan.kind}_{scheme.name}x{n_steps}", n_steps),
+            record_stage)
 
 
 class _Progress:
@@ -632,14 +766,16 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     steps_per_rev : int, optional
         Steps per rotor revolution (used when ``dt`` is None and the model has a rotor);
         default :data:`DEFAULT_STEPS_PER_REV` of the method (72 for ``"rk4"``, 16 for
-        ``"dop853"``; CVODES records its outputs on the RK4 grid).
+        ``"dop853"``, 84 for ``"adams"``; CVODES records its outputs on the RK4 grid).
     dt : float or None [s]
         Fixed step; required for a model without a rotor.
-    method : {"rk4", "dop853", "cvodes"}
+    method : {"rk4", "dop853", "adams", "cvodes"}
         Compiled fixed-step RK4 (default); the fixed-step eighth-order Dormand-Prince
         scheme (:data:`RUNGE_KUTTA_SCHEMES`; fewer evaluations for the same accuracy,
         but outputs only at its 16 step starts per revolution: keep RK4 where outputs are
-        analysed harmonically); or CASADI's CVODES (BDF, variable step, output on the
+        analysed harmonically); the sixth-order Adams-Bashforth-Moulton pair
+        (:data:`ADAMS_SCHEMES`, two evaluations a step, 84 steps per revolution; needs
+        ``steps_per_rev`` > 5); or CASADI's CVODES (BDF, variable step, output on the
         same grid; not with a Python-callable input).
     progress : bool or None
         Progress lines on stderr: True always (every couple of seconds), None only
@@ -662,9 +798,9 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     """
     if not isinstance(model, SymbolicModel):
         raise ValueError(f"model must be a SymbolicModel, got {type(model).__name__}")
-    if method not in (*RUNGE_KUTTA_SCHEMES, "cvodes"):
-        raise ValueError(f"method must be one of {[*RUNGE_KUTTA_SCHEMES, 'cvodes']}, got "
-                         f"{method!r}")
+    methods = [*RUNGE_KUTTA_SCHEMES, *ADAMS_SCHEMES, "cvodes"]
+    if method not in methods:
+        raise ValueError(f"method must be one of {methods}, got {method!r}")
     if steps_per_rev is None:
         steps_per_rev = DEFAULT_STEPS_PER_REV.get(method, STEPS_PER_REV)
     x0 = np.asarray(x0, dtype=float).reshape(-1)
@@ -688,6 +824,10 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     chunk = model.rotor_speed > 0 and dt is None
     # one revolution per chunk whatever the run length, so one compiled function serves all
     chunk_steps = int(steps_per_rev) if chunk else min(n_steps, CHUNK_STEPS_NO_ROTOR)
+    if method in ADAMS_SCHEMES and chunk and chunk_steps <= ADAMS_SCHEMES[method].history:
+        raise ValueError(f"method={method!r} needs steps_per_rev > "
+                         f"{ADAMS_SCHEMES[method].history} (its history of earlier steps), "
+                         f"got {steps_per_rev}")
     law = plan.function if plan.kind == "feedback" else None
     nx = model.n_states
     X0 = np.concatenate([x0, law.initial_state]) if law else x0
@@ -700,6 +840,9 @@ def simulate(model: SymbolicModel, x0, t_final: float, inputs=None, *, t0: float
     if method in RUNGE_KUTTA_SCHEMES:
         advance, rate_record = _rk_advance(model, plan, chunk_steps,
                                            RUNGE_KUTTA_SCHEMES[method])
+    elif method in ADAMS_SCHEMES:
+        advance, rate_record = _adams_advance(model, plan, chunk_steps,
+                                              ADAMS_SCHEMES[method], h)
     else:
         rate, record, n_aug = _closed_loop(model, plan)
         advance = _cvodes_advance(model, plan, rate, record, n_aug, rtol, atol)
@@ -797,6 +940,65 @@ def _rk_advance(model, plan, chunk_steps, scheme: ExplicitRungeKutta):
                        np.vstack([t_pad, h_pad] + [base[:, j * n:(j + 1) * n]
                                                    for j in range(len(fractions))]))
         return tuple(res[:, :count].copy() for res in results)
+
+    return advance, rate_record
+
+
+def _adams_advance(model, plan, chunk_steps, scheme: AdamsPredictorCorrector, h: float):
+    """(advance, rate_record) as :func:`_rk_advance` for an Adams scheme at the step h.
+
+    The run's first ``scheme.history`` steps are :data:`ADAMS_STARTER` steps of the same
+    length (the rates at their ends start the history); a last step shorter than h (one
+    that lands on t_final) is an RK4 step. The history and the outputs at the next
+    step's start are carried from one call to the next (one run, chunk after chunk).
+    """
+    fun, rate_record = _cached_chunk(model, plan, chunk_steps, scheme, _adams_chunk)
+    call = NumpyCall(fun)
+    history = scheme.history
+    starter, _ = _rk_advance(model, plan, history, RUNGE_KUTTA_SCHEMES[ADAMS_STARTER])
+    last_step, _ = _rk_advance(model, plan, 1, RUNGE_KUTTA_SCHEMES["rk4"])
+    carried = {}  # "Z": accumulator at the next step's start, "y", "u": outputs there
+
+    def start(X, starts, steps):
+        Xs, Ys, Us = starter(X, starts, steps)
+        if starts.size == history:
+            ends = starts + steps
+            records = [rate_record(Xs[:, j], ends[j], _stage_inputs(plan, model,
+                                                                      ends[j:j + 1])[:, 0])
+                       for j in range(history)]
+            carried["Z"] = np.column_stack(
+                [Xs[:, -1]] + [np.asarray(r[0]).ravel() for r in reversed(records)])
+            carried["y"], carried["u"] = (np.asarray(v).ravel() for v in records[-1][1:])
+        return Xs, Ys, Us
+
+    def multistep(starts, steps):
+        count = starts.size
+        pad = chunk_steps - count  # zero-length steps after the last (discarded)
+        t_pad = np.concatenate([starts, np.full(pad, starts[-1] + steps[-1])])
+        h_pad = np.concatenate([steps, np.zeros(pad)])
+        base = _stage_inputs(plan, model, t_pad + h_pad)
+        Zs, Y_end, U_end = call(carried["Z"], np.vstack([t_pad, h_pad, base]))
+        blocks = Zs.reshape(Zs.shape[0], chunk_steps, 1 + history)
+        carried["Z"] = blocks[:, count - 1, :].copy()
+        Ys = np.column_stack([carried["y"], Y_end[:, :count - 1]])
+        Us = np.column_stack([carried["u"], U_end[:, :count - 1]])
+        carried["y"], carried["u"] = Y_end[:, count - 1].copy(), U_end[:, count - 1].copy()
+        return blocks[:, :count, 0].copy(), Ys, Us
+
+    def advance(X, starts, steps):
+        parts, first = [], 0
+        full = int(np.count_nonzero(steps >= h * (1.0 - 1e-9)))
+        if "Z" not in carried:
+            first = min(history, full)
+            if first:
+                parts.append(start(X, starts[:first], steps[:first]))
+        if first < full and "Z" in carried:
+            parts.append(multistep(starts[first:full], steps[first:full]))
+            first = full
+        if first < starts.size:  # the shortened last step, or a run too short to start
+            X_now = parts[-1][0][:, -1] if parts else X
+            parts.append(last_step(X_now, starts[first:], steps[first:]))
+        return tuple(np.concatenate([p[k] for p in parts], axis=1) for k in range(3))
 
     return advance, rate_record
 

@@ -260,18 +260,25 @@ def test_warm_cache_loads_the_rates_without_forming_them(monkeypatch):
     assert built == [] and np.all(np.isfinite(res.states))
 
 
-def test_dop853_is_eighth_order():
-    """The fixed-step Dormand-Prince scheme against the closed form cos t: error ratio
-    2^8 = 256 on halving the step, up to the O(h^9) remainder. The largest error over 64 s
-    (not the end value, which a phase and an amplitude error can cancel); steps large
-    enough that round-off (~1e-16 a step, 512 steps) stays 1e3 below the error."""
+@pytest.mark.parametrize("method, order, steps", [
+    # the fixed-step Dormand-Prince scheme: steps large enough that round-off (~1e-16 a
+    # step, 512 steps) stays 1e3 below the error
+    ("dop853", 8, (0.5, 0.25, 0.125)),
+    # Adams-Bashforth-Moulton 6: its start (five DOP853 steps, eighth order) does not show
+    ("adams", 6, (0.25, 0.125, 0.0625)),
+])
+def test_fixed_step_scheme_has_its_order(method, order, steps):
+    """Against the closed form cos t: error ratio 2^order on halving the step, up to the
+    next term. The largest error over 64 s (not the end value, which a phase and an
+    amplitude error can cancel)."""
     model = oscillator()
     errors = []
-    for dt in (0.5, 0.25, 0.125):
-        res = simulate(model, [1.0, 0.0], 64.0, [0.0], dt=dt, method="dop853")
+    for dt in steps:
+        res = simulate(model, [1.0, 0.0], 64.0, [0.0], dt=dt, method=method)
         errors.append(np.abs(res.state("q") - np.cos(res.t)).max())
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    np.testing.assert_allclose(orders, 8.0, atol=0.3)
+    np.testing.assert_allclose(orders, float(order), atol=0.3)
+    assert res.method == method
 
 
 def test_dop853_integrates_a_polynomial_in_time_exactly():
@@ -300,3 +307,80 @@ def test_dop853_rotor_model_uses_its_default_steps_and_matches_rk4_finely():
     assert res.t.size == 5 * DEFAULT_STEPS_PER_REV["dop853"] + 1
     np.testing.assert_allclose(res.states[-1], fine.states[-1], rtol=0,
                                atol=1e-6 * np.abs(fine.states).max())
+
+
+# -- Adams-Bashforth-Moulton (method="adams") -----------------------------------------
+def test_adams_weights_are_the_published_ones():
+    """Hairer, Norsett & Wanner, Solving ODEs I (2nd ed.), Tables III.1.1 and III.1.2: the
+    5-step Adams-Bashforth weights (1901, -2774, 2616, -1274, 251) / 720 and the 5-step
+    Adams-Moulton weights (475, 1427, -798, 482, -173, 27) / 1440."""
+    from symrotor.dynamics.simulation import ADAMS_SCHEMES
+
+    scheme = ADAMS_SCHEMES["adams"]
+    np.testing.assert_allclose(scheme.beta, np.array([1901, -2774, 2616, -1274, 251]) / 720,
+                               rtol=1e-15)
+    np.testing.assert_allclose(scheme.gamma,
+                               np.array([475, 1427, -798, 482, -173, 27]) / 1440, rtol=1e-15)
+    assert (scheme.order, scheme.history) == (6, 5)
+
+
+def test_adams_integrates_a_polynomial_in_time_exactly():
+    """x' = sum_k t^k / k!, k <= 5: the corrector integrates the quintic through its six
+    nodes exactly, the DOP853 start is exact to degree 7, so 16 steps land on
+    sum_k 2^(k+1) / (k + 1)! to round-off."""
+    x, u, t = ca.SX.sym("x"), ca.SX.sym("u", 0), ca.SX.sym("t")
+    rate = sum(t**k / math.factorial(k) for k in range(6))
+    model = SymbolicModel(ca.Function("f", [x, u, t], [rate]),
+                          ca.Function("g", [x, u, t], [x]), ("x",), (), ("x",), name="poly5")
+    res = simulate(model, [0.0], 2.0, None, dt=0.125, method="adams")
+    exact = sum(2.0 ** (k + 1) / math.factorial(k + 1) for k in range(6))
+    assert res.t.size == 17
+    assert res.state("x")[-1] == pytest.approx(exact, abs=1e-13)
+
+
+def test_adams_history_carries_across_chunks_and_lands_on_t_final():
+    """The Mathieu rotor model: one revolution per chunk (steps_per_rev) and the same step
+    given as dt (chunks of 256 steps) do the same arithmetic, so their states agree to
+    round-off whatever the chunk boundaries; the run ends on t_final with a shortened
+    RK4 step; against RK4 at 720 steps per revolution."""
+    from symrotor.dynamics.simulation import DEFAULT_STEPS_PER_REV
+
+    model = mathieu()
+    n = DEFAULT_STEPS_PER_REV["adams"]
+    span = 7.3 * model.revolution_period
+    per_rev = simulate(model, [1.0, 0.0], span, None, method="adams")
+    by_dt = simulate(model, [1.0, 0.0], span, None, method="adams",
+                     dt=model.revolution_period / n)
+    assert per_rev.t[-1] == span and per_rev.t.size == math.ceil(7.3 * n) + 1
+    np.testing.assert_allclose(per_rev.states, by_dt.states, rtol=0, atol=1e-13)
+    fine = simulate(model, [1.0, 0.0], span, None, steps_per_rev=720)
+    np.testing.assert_allclose(per_rev.states[-1], fine.states[-1], rtol=0,
+                               atol=1e-4 * np.abs(fine.states).max())
+
+
+def test_adams_outputs_and_closed_loop():
+    """Outputs and inputs at every step start are the model's at the recorded state (the
+    corrected state's evaluation), and a feedback law runs in the loop: the integral loop
+    against its matrix exponential (ABM6's error ~ (freq dt)^6 per unit time)."""
+    plant, law, A, c = integral_loop()
+    z0 = np.array([0.0, 0.1])
+    dt, span = 0.01, 10.0
+    res = simulate(plant, [0.0], span, law, dt=dt, method="adams")
+    z_star = -np.linalg.solve(A, c)
+    exact = np.array([expm(A * t) @ (z0 - z_star) + z_star for t in res.t])
+    np.testing.assert_allclose(res.state("x"), exact[:, 0], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(res.state("xc"), exact[:, 1], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(res.input("u"), 0.3 + 2.0 * res.state("xc"), atol=1e-14)
+    np.testing.assert_allclose(res.outputs["u_seen"], res.input("u"), atol=1e-14)
+    np.testing.assert_allclose(res.outputs["y"], res.state("x"), atol=1e-14)
+
+
+def test_adams_short_runs_and_bad_step_counts():
+    """Fewer steps than its history: the run is all starter (DOP853) steps, so it equals a
+    DOP853 run; a revolution of fewer steps than the history is refused."""
+    model = oscillator()
+    short = simulate(model, [1.0, 0.0], 0.3, [0.0], dt=0.1, method="adams")
+    dop = simulate(model, [1.0, 0.0], 0.3, [0.0], dt=0.1, method="dop853")
+    np.testing.assert_array_equal(short.states, dop.states)
+    with pytest.raises(ValueError, match="steps_per_rev > 5"):
+        simulate(mathieu(), [1.0, 0.0], 1.0, None, method="adams", steps_per_rev=5)

@@ -16,6 +16,10 @@ What is checked (scripts/integrator_convergence.py measured 3.3e-7 for RK4 at 72
 - ``DEFAULT_STEPS_PER_REV["dop853"]`` is what its comment says: at that count the
   eighth-order scheme is at least as accurate as RK4 at its default 72 steps (measured
   8x more accurate, so the inequality has room);
+- ``DEFAULT_STEPS_PER_REV["adams"]``: the sixth-order Adams-Bashforth-Moulton pair at
+  its 84 steps (168 evaluations per revolution against RK4's 288) is at least as
+  accurate as RK4 at 72 (measured 7.7e-8, 4x below RK4's 3.3e-7; at 80 kt it is not:
+  7.4e-7 against 5.0e-7, README "Simulation");
 - RK4 converges at its order: halving the step divides the error by at least 11
   (2^3.5; measured 17, the order-4 value 16 up to the next term), which fails if the
   right-hand side had a feature no step of 72 per revolution resolves (at 80 kt the
@@ -75,3 +79,10 @@ def test_rk4_converges_at_its_order(kicked_trim):
     coarse = kicked_trim("rk4", STEPS_PER_REV)
     fine = kicked_trim("rk4", 2 * STEPS_PER_REV)
     assert coarse / fine >= MIN_HALVING_RATIO, (coarse, fine)
+
+
+@pytest.mark.slow
+def test_adams_default_count_is_as_accurate_as_rk4(kicked_trim):
+    adams = kicked_trim("adams", DEFAULT_STEPS_PER_REV["adams"])
+    rk4 = kicked_trim("rk4", STEPS_PER_REV)
+    assert adams <= rk4, (adams, rk4)
