@@ -15,7 +15,9 @@ independent reference: DOP853 at rtol 1e-13, atol 1e-15 (a different algorithm f
 ours), cross-checked against our Gauss-Legendre order-12 scheme at rtol 1e-12 (the
 two references must agree to 1e-11, or the benchmark says so). Ours at rtol 1e-6 and
 1e-11 and at the loosest rtol that matches DOP853's accuracy are reported beside, and
-Hill's method (harmonics 12) once. A monodromy result computes its modal data
+Hill's method (harmonics 12) once. A long series (the rotor-like system with 383
+harmonics, as many as the linearized helicopter carries) times the Magnus nodes
+evaluated by FFT against the summed series. A monodromy result computes its modal data
 (unfolded exponents, principal and state vectors) when first read: "ours" is the
 analysis a caller after the multipliers pays (as DOP853's eigenvalues are), and the
 default rtol is also timed with the modal data read once.
@@ -174,11 +176,49 @@ def run_system(label: str, sys_) -> dict:
             "reference_agreement": ref_agreement}
 
 
+LONG_HARMONICS = 383  # as many as the linearized default helicopter carries at 80 kt
+LONG_ROUNDS = 3
+
+
+def run_long_series() -> dict:
+    """A long Fourier series: the rotor-like system with 383 harmonics, its Magnus nodes
+    evaluated by FFT (the default above FFT_MIN_TERMS terms) against the summed series,
+    interleaved rounds, same passes; multipliers compared."""
+    from symrotor.periodic import _magnus
+
+    sys_ = rotor_like_system(n_harmonics=LONG_HARMONICS)
+    default = _magnus.FFT_MIN_TERMS
+
+    def with_threshold(threshold):
+        def run():
+            _magnus.FFT_MIN_TERMS = threshold
+            try:
+                return sys_.floquet()
+            finally:
+                _magnus.FFT_MIN_TERMS = default
+        return run
+
+    best = interleaved({"fft": with_threshold(default), "summed": with_threshold(10**9)},
+                       LONG_ROUNDS)
+    (t_fft, _, fft), (t_sum, _, summed) = best["fft"], best["summed"]
+    agreement = mult_error(fft.multipliers, summed.multipliers)
+    print(f"\nlong series ({sys_.n_states} states, {LONG_HARMONICS} harmonics, passes "
+          f"{fft.info['steps_tried']}): node values by FFT {1e3 * t_fft:.0f} ms CPU, "
+          f"summed series {1e3 * t_sum:.0f} ms ({t_sum / t_fft:.1f}x), multipliers equal "
+          f"to {agreement:.1e}, best of {LONG_ROUNDS} interleaved rounds")
+    return {"long_series_harmonics": LONG_HARMONICS, "long_series_fft_cpu_s": round(t_fft, 4),
+            "long_series_summed_cpu_s": round(t_sum, 4),
+            "long_series_fft_speedup": round(t_sum / t_fft, 2),
+            "long_series_multiplier_agreement": agreement,
+            "long_series_steps_tried": list(fft.info["steps_tried"])}
+
+
 def main():
     print(f"timings: best CPU time of {ROUNDS} interleaved rounds per contender "
           "(shared machine)")
     results = {"rotor_like": run_system("rotor-like", rotor_like_system()),
                "easy": run_system("easy", easy_system())}
+    long_series = run_long_series()
     sys_ = rotor_like_system()
     t0 = time.process_time()
     hill = sys_.floquet("hill", harmonics=12, check_convergence=False)
@@ -191,7 +231,7 @@ def main():
           f"easy {ratios['easy']}x (target >= 5x on both)")
     print(json.dumps({"benchmark": "floquet", "timing": "best CPU of interleaved rounds",
                       **{f"{k}_{key}": v for k, r in results.items() for key, v in r.items()},
-                      "hill_cpu_s": round(t_hill, 4)}))
+                      "hill_cpu_s": round(t_hill, 4), **long_series}))
 
 
 if __name__ == "__main__":

@@ -44,6 +44,11 @@ NODES = np.array([0.5 - _SQRT15 / 10.0, 0.5, 0.5 + _SQRT15 / 10.0])
 # of 62-65 on benchmarks/floquet.py's rotor-like system (64 and 120 steps).
 _CHUNK_BYTES = 2**18
 _DEGREES = (8, 12, 16, 20)
+#: Series of more terms than this have the node values of a pass evaluated by FFT
+#: (:func:`node_values_fft`), if they fit FFT_NODE_BYTES (the pass's node values and
+#: one complex work array).
+FFT_MIN_TERMS = 32
+FFT_NODE_BYTES = 2**27
 _FACTORIALS = np.array([math.factorial(k) for k in range(max(_DEGREES) + 2)], dtype=float)
 
 
@@ -60,19 +65,66 @@ def _basis(times: np.ndarray, omega: float, K: int) -> np.ndarray:
     return np.concatenate([np.ones((times.size, 1)), np.cos(phase), np.sin(phase)], axis=1)
 
 
-def magnus_omegas(coefficients: np.ndarray, omega: float, K: int, t_start: np.ndarray,
-                  h: float, n: int) -> np.ndarray:
-    """Magnus exponents Omega_k (len(t_start), n, n) of the steps [t_k, t_k + h]."""
-    nk = t_start.size
-    times = (t_start[:, None] + h * NODES[None, :]).ravel()
-    basis = _basis(times, omega, K).reshape(nk, 3, -1)  # (nk, node, basis)
-    # Combinations of the node values (rows: a1, a2, a3, a1 + a3/12, -20 a1 - a3).
+def _node_combinations(h: float) -> np.ndarray:
+    """(5, 3): a1, a2, a3, a1 + a3/12, -20 a1 - a3 from A at the three nodes."""
     s2, s3 = _SQRT15 * h / 3.0, 10.0 * h / 3.0
-    comb = np.array([[0.0, h, 0.0], [-s2, 0.0, s2], [s3, -2 * s3, s3],
+    return np.array([[0.0, h, 0.0], [-s2, 0.0, s2], [s3, -2 * s3, s3],
                      [s3 / 12, h - s3 / 6, s3 / 12], [-s3, -20 * h + 2 * s3, -s3]])
-    weights = np.einsum("cj,kjb->ckb", comb, basis)  # (5, nk, basis)
-    a1, a2, a3, base, x0 = np.matmul(weights.reshape(5 * nk, -1),
-                                       coefficients).reshape(5, nk, n, n)
+
+
+def complex_series(coefficients: np.ndarray, K: int) -> np.ndarray:
+    """(K + 1, n*n) complex: C_0 = M0, C_m = Mc_m - i Ms_m, so that A(t) = Re sum_m C_m
+    exp(i m w t) (the input of :func:`node_values_fft`)."""
+    series = np.empty((K + 1, coefficients.shape[1]), dtype=complex)
+    series[0] = coefficients[0]
+    series[1:] = coefficients[1:K + 1] - 1j * coefficients[K + 1:]
+    return series
+
+
+def node_values_fft(series: np.ndarray, n_steps: int,
+                    fractions: np.ndarray = NODES) -> np.ndarray:
+    """A at the nodes t = (k + c) h of every step k of a uniform grid of ``n_steps``
+    steps over the period, for each node fraction c: (len(fractions), n_steps, n*n).
+
+    With w T = 2 pi, A((k + c) h) = Re sum_m C_m exp(i 2 pi m (k + c) / N)
+    (:func:`complex_series`). Writing m = r + q N, exp(i 2 pi m c / N) = exp(i 2 pi r c /
+    N) exp(i 2 pi q c): the series folds onto r = m mod N with the weights exp(i 2 pi q
+    c) of its ceil((K + 1) / N) groups, and one inverse FFT of length N per node gives
+    every step: O(K + N log N) per matrix entry instead of the O(N K) of summing the
+    series at every node.
+    """
+    terms, nn = series.shape
+    fractions = np.asarray(fractions, dtype=float)
+    whole, rest = divmod(terms, n_steps)
+    weights = np.exp(2j * np.pi * np.outer(fractions, np.arange(whole + 1)))
+    folded = np.zeros((fractions.size, n_steps, nn), dtype=complex)
+    if whole:
+        folded += (weights[:, :whole] @ series[:whole * n_steps].reshape(whole, -1)
+                   ).reshape(-1, n_steps, nn)
+    if rest:
+        folded[:, :rest] += weights[:, whole, None, None] * series[whole * n_steps:]
+    folded *= np.exp(2j * np.pi * np.outer(fractions, np.arange(n_steps)) / n_steps)[
+        :, :, None]
+    return np.fft.ifft(folded, axis=1).real * n_steps
+
+
+def magnus_omegas(coefficients: np.ndarray, omega: float, K: int, t_start: np.ndarray,
+                  h: float, n: int, nodes: np.ndarray | None = None) -> np.ndarray:
+    """Magnus exponents Omega_k (len(t_start), n, n) of the steps [t_k, t_k + h].
+
+    ``nodes``: A at the steps' three nodes, (3, len(t_start), n*n), when already
+    evaluated (:func:`node_values_fft`); else summed from the series here.
+    """
+    nk = t_start.size
+    comb = _node_combinations(h)
+    if nodes is None:
+        times = (t_start[:, None] + h * NODES[None, :]).ravel()
+        basis = _basis(times, omega, K).reshape(nk, 3, -1)  # (nk, node, basis)
+        weights = np.einsum("cj,kjb->ckb", comb, basis)  # (5, nk, basis)
+        combined = np.matmul(weights.reshape(5 * nk, -1), coefficients)
+    else:
+        combined = np.matmul(comb, nodes.reshape(3, -1))
+    a1, a2, a3, base, x0 = combined.reshape(5, nk, n, n)
     c1 = a1 @ a2
     c1 -= a2 @ a1
     z = 2.0 * a3
@@ -145,7 +197,8 @@ def _square(P: np.ndarray, squarings: int) -> np.ndarray:
 
 
 def segment_transitions(coefficients: np.ndarray, omega: float, K: int, period: float,
-                        n_steps: int, n_segments: int, tol: float, samples: int | None = None):
+                        n_steps: int, n_segments: int, tol: float, samples: int | None = None,
+                        series: np.ndarray | None = None):
     """Transition matrices (n_segments, n, n) of equal segments of [0, period].
 
     Each segment is covered by n_steps / n_segments Magnus steps; their propagators
@@ -168,12 +221,28 @@ def segment_transitions(coefficients: np.ndarray, omega: float, K: int, period: 
         [t_i, t_(i+1)], t_i = i period / samples (a multiple of n_segments dividing
         n_steps): the result is then (segments, intervals (samples, n, n))
         (:func:`symrotor.periodic._numerics.grouped_transitions`).
+    series : ndarray, optional
+        :func:`complex_series` of ``coefficients``, when the caller keeps it from one
+        step count to the next (for a long series, whose node values are then formed
+        by FFT).
     """
     from ._numerics import grouped_transitions
 
     n = int(round(math.sqrt(coefficients.shape[1])))
     h = period / n_steps
+    nodes = None
+    if fft_pays(K, n_steps, n):
+        nodes = node_values_fft(complex_series(coefficients, K) if series is None
+                                else series, n_steps)
     return grouped_transitions(
-        lambda start, stop: expm_taylor(magnus_omegas(coefficients, omega, K,
-                                                      h * np.arange(start, stop), h, n), tol),
+        lambda start, stop: expm_taylor(magnus_omegas(
+            coefficients, omega, K, h * np.arange(start, stop), h, n,
+            None if nodes is None else nodes[:, start:stop]), tol),
         n, n_steps, n_segments, max(1, _CHUNK_BYTES // (8 * n * n)), samples)
+
+
+def fft_pays(K: int, n_steps: int, n: int, n_nodes: int = 3) -> bool:
+    """Evaluate a pass's node values by FFT (:func:`node_values_fft`) when the series is
+    long (the direct sum costs 2K + 1 products per node value, the FFT about log2 N)
+    and the pass's ``n_nodes`` node values per step fit :data:`FFT_NODE_BYTES`."""
+    return 2 * K + 1 > FFT_MIN_TERMS and n_nodes * n_steps * n * n * 16 <= FFT_NODE_BYTES

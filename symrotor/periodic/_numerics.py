@@ -76,12 +76,14 @@ def _steps_per_chunk(n: int, stages: int) -> int:
     return max(1, int(_CHUNK_BYTES // (8 * sn * (sn + n) * 2)))
 
 
-def _gauss_legendre_steps(evaluate_A, t0, h, k, stages, n) -> np.ndarray:
-    """Propagators (len(k), n, n) of the steps [t0 + h k, t0 + h (k + 1)]."""
+def _gauss_legendre_steps(evaluate_A, t0, h, k, stages, n, A_nodes=None) -> np.ndarray:
+    """Propagators (len(k), n, n) of the steps [t0 + h k, t0 + h (k + 1)]; ``A_nodes``
+    (len(k), stages, n, n): A at their nodes, when already evaluated."""
     a, b, c = gauss_legendre_tableau(stages)
     sn = stages * n
-    times = t0 + h * (k[:, None] + c[None, :])  # (nk, s)
-    A_nodes = evaluate_A(times.ravel()).reshape(k.size, stages, n, n)
+    if A_nodes is None:
+        times = t0 + h * (k[:, None] + c[None, :])  # (nk, s)
+        A_nodes = evaluate_A(times.ravel()).reshape(k.size, stages, n, n)
     # Stage equations for K_i = x'(t_i): K_i = A_i (x0 + h sum_j a_ij K_j), i.e.
     # (I - h [a_ij A_i]) K = [A_i] x0, solved for x0 = I (all columns at once).
     S = -h * a[None, :, None, :, None] * A_nodes[:, :, :, None, :]  # (nk, i, n, j, n)
@@ -92,20 +94,26 @@ def _gauss_legendre_steps(evaluate_A, t0, h, k, stages, n) -> np.ndarray:
 
 
 def gauss_legendre_segments(evaluate_A, period: float, n_steps: int, n_segments: int,
-                            stages: int, samples: int | None = None):
+                            stages: int, samples: int | None = None, nodes=None):
     """Transition matrices (n_segments, n, n) of equal segments of [0, period].
 
     The same steps as :func:`step_propagators` over [0, period], formed and multiplied
     chunk by chunk (:func:`grouped_transitions`), so the memory is that of one chunk
     and the segment matrices, not of all ``n_steps`` propagators. ``samples``: as for
-    :func:`grouped_transitions`.
+    :func:`grouped_transitions`. ``nodes``: A at every step's nodes, (stages, n_steps,
+    n*n), when already evaluated (e.g. by FFT, ``_magnus.node_values_fft``).
     """
     h = period / n_steps
     n = evaluate_A(np.array([0.0])).shape[-1]
-    return grouped_transitions(
-        lambda start, stop: _gauss_legendre_steps(evaluate_A, 0.0, h, np.arange(start, stop),
-                                                  stages, n),
-        n, n_steps, n_segments, _steps_per_chunk(n, stages), samples)
+
+    def block(start, stop):
+        given = None if nodes is None else np.moveaxis(
+            nodes[:, start:stop], 0, 1).reshape(stop - start, stages, n, n)
+        return _gauss_legendre_steps(evaluate_A, 0.0, h, np.arange(start, stop), stages, n,
+                                     given)
+
+    return grouped_transitions(block, n, n_steps, n_segments, _steps_per_chunk(n, stages),
+                               samples)
 
 
 def grouped_transitions(step_block, n: int, n_steps: int, n_segments: int, chunk: int,

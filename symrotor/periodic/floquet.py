@@ -689,16 +689,21 @@ class MonodromySolver(FloquetSolver):
             theta = min(_FIRST_THETA * (rtol / 1e-9) ** (1.0 / (p + 2)), 3.0)
             return math.ceil(nu * T / theta)
 
+        coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
+        # kept from pass to pass for a long series, whose node values are then formed
+        # by FFT (_magnus.node_values_fft) instead of summed at every node
+        series = (_mg.complex_series(coefficients, K) if 2 * K + 1 > _mg.FFT_MIN_TERMS
+                  else None)
+
         def scheme(order):
             """(order p, transitions(n_steps, m, tol[, samples]), a priori coarse count)."""
             if order is None:
-                coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
-
                 def transitions(n_steps, m, tol, samples=None):
                     # Truncation of each step exponential well below the step-count
                     # target, so that the Richardson difference sees the Magnus error.
                     return _mg.segment_transitions(coefficients, w, K, T, n_steps, m,
-                                                   max(1e-3 * tol, 1e-17), samples)
+                                                   max(1e-3 * tol, 1e-17), samples,
+                                                   series=series)
 
                 return _mg.ORDER, transitions, max(2, first_count(_mg.ORDER))
 
@@ -708,8 +713,13 @@ class MonodromySolver(FloquetSolver):
                     + np.tensordot(np.sin(phase), Msb, axes=1)
 
             def transitions(n_steps, m, tol, samples=None):
-                return _num.gauss_legendre_segments(evaluate, T, n_steps, m, order // 2,
-                                                    samples)
+                stages = order // 2
+                nodes = None
+                if series is not None and _mg.fft_pays(K, n_steps, system.n_states, stages):
+                    nodes = _mg.node_values_fft(
+                        series, n_steps, _num.gauss_legendre_tableau(stages)[2])
+                return _num.gauss_legendre_segments(evaluate, T, n_steps, m, stages,
+                                                    samples, nodes)
 
             return int(order), transitions, max(4, 2 * K_eff, first_count(int(order)))
 

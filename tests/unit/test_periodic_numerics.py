@@ -126,3 +126,54 @@ def test_refinement_declines_close_eigenvalues():
     dA = 1e-6 * np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     basis = num.lifted_eig(A[None], 1e-9, perturbation=(dA[None],))
     assert num.refined_eig(A + dA, basis, 1e-9, (dA[None],), 1e-12) is None
+
+
+def _long_series(n=5, K=40, seed=3):
+    rng = np.random.default_rng(seed)
+    k = np.arange(1, K + 1)[:, None, None]
+    M0 = rng.standard_normal((n, n)) - 3.0 * np.eye(n)
+    return M0, rng.standard_normal((K, n, n)) / k**2, rng.standard_normal((K, n, n)) / k**2
+
+
+@pytest.mark.parametrize("n_steps", [7, 40, 81, 200])
+def test_node_values_by_fft_equal_the_summed_series(n_steps):
+    """The FFT evaluation folds the series onto the grid (n_steps < 2K + 1 aliases
+    several harmonics onto one bin): against summing cos/sin at every node, for the
+    Magnus nodes and the four Gauss-Legendre nodes of order 8."""
+    M0, Mc, Ms = _long_series()
+    K, n = Mc.shape[0], M0.shape[0]
+    coefficients = mg.trig_basis_coefficients(M0, Mc, Ms)
+    period = 0.3
+    h = period / n_steps
+    for fractions in (mg.NODES, num.gauss_legendre_tableau(4)[2]):
+        ours = mg.node_values_fft(mg.complex_series(coefficients, K), n_steps, fractions)
+        times = h * (np.arange(n_steps)[:, None] + fractions[None, :])
+        summed = (mg._basis(times.ravel(), 2 * np.pi / period, K) @ coefficients)
+        summed = summed.reshape(n_steps, fractions.size, n * n).transpose(1, 0, 2)
+        np.testing.assert_allclose(ours, summed, rtol=0,
+                                   atol=1e2 * EPS * np.abs(coefficients).sum(axis=0).max())
+
+
+@pytest.mark.parametrize("order", [None, 8])
+def test_floquet_with_fft_nodes_equals_the_summed_series(order, monkeypatch):
+    """A 40-harmonic system: the monodromy from FFT node values (the default for series
+    of more than FFT_MIN_TERMS terms) and from the summed series give the same
+    multipliers to round-off, with the same passes (Magnus-6 and Gauss-Legendre 8)."""
+    from symrotor.periodic import PeriodicSystem
+
+    M0, Mc, Ms = _long_series()
+    assert 2 * Mc.shape[0] + 1 > mg.FFT_MIN_TERMS
+    system = PeriodicSystem.from_trigonometric(M0, list(Mc), list(Ms), period=0.3)
+    fft = system.floquet(order=order)
+    monkeypatch.setattr(mg, "FFT_MIN_TERMS", 10**9)
+    summed = system.floquet(order=order)
+    assert fft.info["steps_tried"] == summed.info["steps_tried"]
+    np.testing.assert_allclose(np.sort_complex(fft.multipliers),
+                               np.sort_complex(summed.multipliers), rtol=1e-12, atol=0)
+
+
+def test_fft_nodes_only_where_they_fit():
+    # 3 nodes x 1000 steps x 40^2 entries x 16 B = 77 MB fits 2^27 B; 10^4 steps do not
+    assert mg.fft_pays(383, 1000, 40)
+    assert not mg.fft_pays(383, 10_000, 40)
+    assert not mg.fft_pays(3, 1000, 40)  # a short series: summed directly
