@@ -107,10 +107,11 @@ def gauss_legendre_segments(evaluate_A, period: float, n_steps: int, n_segments:
     n = evaluate_A(np.array([0.0])).shape[-1]
 
     def block(start, stop):
-        given = None if nodes is None else np.moveaxis(
-            nodes[:, start:stop], 0, 1).reshape(stop - start, stages, n, n)
-        return _gauss_legendre_steps(evaluate_A, 0.0, h, np.arange(start, stop), stages, n,
-                                     given)
+        steps = np.arange(start, stop)
+        if nodes is None:
+            return _gauss_legendre_steps(evaluate_A, 0.0, h, steps, stages, n)
+        given = np.moveaxis(nodes[:, start:stop], 0, 1).reshape(stop - start, stages, n, n)
+        return _gauss_legendre_steps(evaluate_A, 0.0, h, steps, stages, n, given)
 
     return grouped_transitions(block, n, n_steps, n_segments, _steps_per_chunk(n, stages),
                                samples)
