@@ -50,6 +50,7 @@ import time
 import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import casadi as ca
@@ -220,7 +221,7 @@ def _adams_bashforth_moulton(steps: int) -> AdamsPredictorCorrector:
 
 #: The fixed-step multistep schemes of :func:`simulate` by ``method`` name: ``"adams"``,
 #: the sixth-order Adams-Bashforth-Moulton pair (5 steps).
-ADAMS_SCHEMES = {"adams": _adams_bashforth_moulton(5)}
+ADAMS_SCHEMES = MappingProxyType({"adams": _adams_bashforth_moulton(5)})
 #: The one-step scheme that starts a multistep run: its first ``history`` steps at the
 #: same step length (eighth order, so that they add nothing to the run's error).
 ADAMS_STARTER = "dop853"
