@@ -6,8 +6,10 @@ starts from the trimmed state at azimuth 0 with a small kick (pitch rate +0.02 r
 heave +0.5 m/s; the inputs stay at trim, so the right-hand side has no input kink),
 flies 2 s and reports the largest state difference, once per revolution, from RK4 at
 1152 steps per revolution (RK4's error falls as h^4: the reference is better than
-RK4 at 144 by 8^4 = 4096x), as a fraction of the largest state, for RK4 at 72 and 144
-and DOP853 (``method="dop853"``, 12 stages a step) at several step counts.
+RK4 at 144 by 8^4 = 4096x), as a fraction of the largest state, for RK4 at 72 and 144,
+DOP853 (``method="dop853"``, 12 stages a step) at several step counts and the
+Adams-Bashforth-Moulton pair (``method="adams"``, two evaluations a step) at 84, 96
+and 144; the default helicopter also at 30, 110 and 140 kt.
 
 It also reports where the innermost aerodynamic station meets the reverse-flow
 region: its radius r0/R, the advance ratio mu (at psi = 270 deg the tangential speed
@@ -35,6 +37,7 @@ FLIGHT_SECONDS = 2.0
 REFERENCE_STEPS = 1152
 RK4_STEPS = (72, 144)
 DOP853_STEPS = (12, 16, 20, 24, 32, 48, 64)
+ADAMS_STEPS = (84, 96, 144)
 KICK = {"q": 0.02, "w": 0.5}  # [rad/s], [m/s] added to the trimmed state
 
 CASES = (
@@ -42,6 +45,9 @@ CASES = (
     ("default, 50 kt", {}, 50.0),
     ("root cutout 0.3 (default 0.2), 80 kt", {"rotor": {"root_cutout": 0.3}}, 80.0),
     ("former table (smooth stall), 80 kt", {"rotor": {"airfoil": "naca23012_simple"}}, 80.0),
+    ("default, 30 kt", {}, 30.0),
+    ("default, 110 kt", {}, 110.0),
+    ("default, 140 kt", {}, 140.0),
 )
 
 
@@ -102,11 +108,13 @@ def main(argv=None) -> list:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", help="write the results as JSON")
     parser.add_argument("--quick", action="store_true",
-                        help="the first two cases and DOP853 at 16 and 24 only")
+                        help="the first two cases, DOP853 at 16 and 24 and Adams at 84 only")
     args = parser.parse_args(argv)
     cases = CASES[:2] if args.quick else CASES
     dop = (16, 24) if args.quick else DOP853_STEPS
-    runs = [("rk4", n) for n in RK4_STEPS] + [("dop853", n) for n in dop]
+    adams = ADAMS_STEPS[:1] if args.quick else ADAMS_STEPS
+    runs = ([("rk4", n) for n in RK4_STEPS] + [("dop853", n) for n in dop]
+            + [("adams", n) for n in adams])
     results = []
     for label, changes, knots in cases:
         results.append(run_case(label, changes, knots, runs))
