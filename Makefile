@@ -9,11 +9,13 @@ TSTAMP := $(VENV)/.installed-test
 
 # The first run's install time (venv + pip) is recorded in .venv/.install-seconds by
 # whichever install target runs first (make demo or make test); the demo prints it in
-# its breakdown.
+# its breakdown. A start older than an hour is an install that was interrupted and
+# resumed later (the pause is no install time): it is dropped, not recorded.
 define record_install_seconds
 	if [ -f $(VENV)/.install-started ]; then \
 	  echo "$$(date +%s.%N) $$(cat $(VENV)/.install-started)" | \
-	    awk '{printf "%.1f\n", $$1 - $$2}' > $(VENV)/.install-seconds; \
+	    awk '$$1 - $$2 <= 3600 {printf "%.1f\n", $$1 - $$2}' > $(VENV)/.install-seconds; \
+	  [ -s $(VENV)/.install-seconds ] || rm -f $(VENV)/.install-seconds; \
 	  rm -f $(VENV)/.install-started; fi
 endef
 
