@@ -234,10 +234,8 @@ def main() -> dict:
 
     fine = simulate(model, x0, FLIGHT_SECONDS, u0, steps_per_rev=REFERENCE_STEPS_PER_REV,
                     progress=False)
-    scale = np.max(np.abs(fine.states))
-    on_grid = fine.states[::REFERENCE_STEPS_PER_REV // STEPS_PER_REV]
-    n_common = min(len(on_grid), len(res.states))
-    diff_fine = float(np.max(np.abs(on_grid[:n_common] - res.states[:n_common])) / scale)
+    diff_fine = grid_difference(res.states, STEPS_PER_REV, fine.states,
+                                REFERENCE_STEPS_PER_REV)
     print(f"RK4 at {STEPS_PER_REV} steps/rev against {REFERENCE_STEPS_PER_REV} steps/rev: "
           f"largest state difference over the run {diff_fine:.1e} of the largest state")
     # The eighth-order Dormand-Prince scheme at its default step count: fewer evaluations

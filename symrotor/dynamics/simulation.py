@@ -919,6 +919,14 @@ def _stage_inputs(plan: _InputPlan, model: SymbolicModel, times: np.ndarray) -> 
     return np.repeat(plan.base[:, None], times.size, axis=1)
 
 
+def _padded_grid(starts: np.ndarray, steps: np.ndarray, n: int):
+    """(step starts, step lengths) of a chunk of n steps: a short last chunk is padded
+    with zero-length steps at its end (they leave the state unchanged; discarded)."""
+    pad = n - starts.size
+    return (np.concatenate([starts, np.full(pad, starts[-1] + steps[-1])]),
+            np.concatenate([steps, np.zeros(pad)]))
+
+
 def _rk_advance(model, plan, chunk_steps, scheme: ExplicitRungeKutta):
     """(advance, rate_record): advance(X, starts, steps) -> (X at the step ends, outputs
     and inputs at the step starts) over one chunk."""
@@ -931,10 +939,7 @@ def _rk_advance(model, plan, chunk_steps, scheme: ExplicitRungeKutta):
 
     def advance(X, starts, steps):
         count = starts.size
-        # pad a short last chunk with zero-length steps (they leave X unchanged)
-        pad = n - count
-        t_pad = np.concatenate([starts, np.full(pad, starts[-1] + steps[-1])])
-        h_pad = np.concatenate([steps, np.zeros(pad)])
+        t_pad, h_pad = _padded_grid(starts, steps, n)
         stage_times = np.concatenate([t_pad + c * h_pad for c in fractions])
         base = _stage_inputs(plan, model, stage_times)
         results = call(np.reshape(X, (-1, 1)),
@@ -974,9 +979,7 @@ def _adams_advance(model, plan, chunk_steps, scheme: AdamsPredictorCorrector, h:
 
     def multistep(starts, steps):
         count = starts.size
-        pad = chunk_steps - count  # zero-length steps after the last (discarded)
-        t_pad = np.concatenate([starts, np.full(pad, starts[-1] + steps[-1])])
-        h_pad = np.concatenate([steps, np.zeros(pad)])
+        t_pad, h_pad = _padded_grid(starts, steps, chunk_steps)
         base = _stage_inputs(plan, model, t_pad + h_pad)
         Zs, Y_end, U_end = call(carried["Z"], np.vstack([t_pad, h_pad, base]))
         blocks = Zs.reshape(Zs.shape[0], chunk_steps, 1 + history)

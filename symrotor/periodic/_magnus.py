@@ -245,4 +245,9 @@ def fft_pays(K: int, n_steps: int, n: int, n_nodes: int = 3) -> bool:
     """Evaluate a pass's node values by FFT (:func:`node_values_fft`) when the series is
     long (the direct sum costs 2K + 1 products per node value, the FFT about log2 N)
     and the pass's ``n_nodes`` node values per step fit :data:`FFT_NODE_BYTES`."""
-    return 2 * K + 1 > FFT_MIN_TERMS and n_nodes * n_steps * n * n * 16 <= FFT_NODE_BYTES
+    return long_series(K) and n_nodes * n_steps * n * n * 16 <= FFT_NODE_BYTES
+
+
+def long_series(K: int) -> bool:
+    """A series of more than :data:`FFT_MIN_TERMS` terms (its node values by FFT)."""
+    return 2 * K + 1 > FFT_MIN_TERMS

@@ -692,8 +692,7 @@ class MonodromySolver(FloquetSolver):
         coefficients = _mg.trig_basis_coefficients(M0b, Mcb, Msb)
         # kept from pass to pass for a long series, whose node values are then formed
         # by FFT (_magnus.node_values_fft) instead of summed at every node
-        series = (_mg.complex_series(coefficients, K) if 2 * K + 1 > _mg.FFT_MIN_TERMS
-                  else None)
+        series = _mg.complex_series(coefficients, K) if _mg.long_series(K) else None
 
         def scheme(order):
             """(order p, transitions(n_steps, m, tol[, samples]), a priori coarse count)."""

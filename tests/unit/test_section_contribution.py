@@ -70,7 +70,7 @@ def section():
     return config, lag, sec, out, symbols, points, float(w_aero[3])
 
 
-def _agree(symbols, points, ours, reference):
+def _assert_agree(symbols, points, ours, reference):
     fun = ca.Function("pair", symbols, [ca.vec(ours), ca.vec(reference)])
     for point in points:
         a, b = (np.asarray(x).ravel() for x in fun(*point))
@@ -81,7 +81,7 @@ def _agree(symbols, points, ours, reference):
 def test_pitch_rate_is_the_chord_rotation_rate(section):
     _, lag, sec, _, symbols, points, _ = section
     definition = ca.dot(lag.inertial_rate(sec.chord), sec.chord_normal)
-    _agree(symbols, points, section_pitch_rate(lag, sec), definition)
+    _assert_agree(symbols, points, section_pitch_rate(lag, sec), definition)
 
 
 def test_apparent_mass_terms_equal_their_virtual_power(section):
@@ -101,9 +101,9 @@ def test_apparent_mass_terms_equal_their_virtual_power(section):
     moment_rate = ca.horzcat(*[cross(arm, force_rate[:, k])
                                for k in range(lag.speeds.numel())]) \
         - weight * i_a * ca.mtimes(sec.span, j_pitch)
-    _agree(symbols, points, ca.densify(out.mass), mass)
-    _agree(symbols, points, out.force_rate, force_rate)
-    _agree(symbols, points, out.moment_rate, moment_rate)
+    _assert_agree(symbols, points, ca.densify(out.mass), mass)
+    _assert_agree(symbols, points, out.force_rate, force_rate)
+    _assert_agree(symbols, points, out.moment_rate, moment_rate)
     sym = ca.Function("asym", symbols, [ca.densify(out.mass - out.mass.T)])
     for point in points:
         assert np.all(np.asarray(sym(*point)) == 0.0)  # the same expressions, mirrored
