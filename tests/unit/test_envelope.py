@@ -235,10 +235,13 @@ def test_a_worker_that_dies_loses_only_its_running_task(client, distributed_run,
         while time.monotonic() < deadline:
             busy = [w for w, keys in client.processing().items() if keys]
             if len(busy) == 2:
-                time.sleep(1.0)  # inside the task, not at its start
-                os.kill(pids[busy[0]], signal.SIGKILL)
-                killed.append(busy[0])
-                return
+                time.sleep(0.3)  # inside the task, not at its start
+                # still running? (a task that ended meanwhile would not be lost, and
+                # the scheduler might see the death only after the run returned)
+                if client.processing().get(busy[0]):
+                    os.kill(pids[busy[0]], signal.SIGKILL)
+                    killed.append(busy[0])
+                    return
             time.sleep(0.05)
 
     killer = threading.Thread(target=kill_one_when_busy, daemon=True)
