@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import tempfile
 
 import casadi as ca
@@ -198,11 +199,20 @@ def spline_kernel(name: str, knots, degrees, coefficients: np.ndarray,
     if compiler is None:
         return None
     body = kernel_source(knots, degrees, coefficients, inputs, outputs)
-    # CasADi compiles the body for its virtual machine now, in the temporary directory
-    # (not the working directory), and removes its files when the Function is freed.
-    options = {"jit_options": {"compiler": compiler[0], "flags": [*compiler[1:], "-O1"],
-                               "directory": os.path.join(tempfile.gettempdir(), "")}}
+    # CasADi compiles the body for its virtual machine now. Its source, object and
+    # library files would stay in the temporary directory until the Function is freed,
+    # which never happens in a process that is killed or leaves by os._exit (worker
+    # processes of the envelope): 2.7 MB a process were left behind. They go into a
+    # private directory removed as soon as the library is loaded (the mapped library
+    # stays valid once unlinked, and the body is kept in memory for code generation),
+    # and CasADi is told not to remove them again.
+    directory = tempfile.mkdtemp(prefix="symrotor-jit-")
+    options = {"jit_cleanup": False,
+               "jit_options": {"compiler": compiler[0], "flags": [*compiler[1:], "-O1"],
+                               "directory": os.path.join(directory, ""), "cleanup": False}}
     try:
         return ca.Function.jit(name, body, list(inputs), list(outputs), options)
     except RuntimeError:  # the compiler refused it: the caller keeps CasADi's spline
         return None
+    finally:
+        shutil.rmtree(directory, ignore_errors=True)

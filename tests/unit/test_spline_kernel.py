@@ -124,3 +124,24 @@ def test_kernel_refuses_coefficients_of_the_wrong_shape():
         from symrotor.core.spline_kernel import kernel_source
         kernel_source((np.linspace(0, 1, 8), np.linspace(0, 1, 8)), (3, 3),
                       np.zeros((3, 4, 1)), ("a", "b"), ("y",))
+
+
+@needs_compiler
+def test_kernel_leaves_no_files_while_it_lives(monkeypatch, tmp_path, capfd):
+    """The jit's source, object and library are removed once loaded, so a process that
+    is killed (or leaves by os._exit, as worker processes do) leaves nothing behind;
+    the kernel still evaluates and CasADi does not complain when it is freed."""
+    import gc
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    knots = _clamped_knots(np.linspace(0.0, 1.0, 6), 3)
+    coef = np.random.default_rng(5).standard_normal((knots.size - 4, knots.size - 4, 1))
+    kernel = spline_kernel("leak_probe_kernel", (knots, knots), (3, 3), coef)
+    assert list(tmp_path.iterdir()) == []
+    value = float(kernel(0.3, 0.6))
+    expected = _tensor_reference((knots, knots), (3, 3), coef, 0.3, 0.6)[0]
+    assert value == pytest.approx(expected, rel=0, abs=1e-13 * np.abs(coef).max())
+    del kernel
+    gc.collect()
+    assert "Failed to remove" not in capfd.readouterr().err
