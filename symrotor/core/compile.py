@@ -421,8 +421,8 @@ class DeferredFunction:
     """A Function to compile that is built only when the cache has no library for it.
 
     For Functions that are expensive to form or to generate code for (the
-    helicopter's Jacobians: about 1.5 s of common-subexpression merging and code
-    generation), a cheap ``identity`` of what they are made of replaces the generated
+    helicopter's Jacobians: common-subexpression merging and code generation of an
+    11 MB source), a cheap ``identity`` of what they are made of replaces the generated
     source as the cache key, so a warm cache loads the library without building
     anything.
 
@@ -519,8 +519,9 @@ def compiled_all(funs, *, jit: bool = True) -> list:
     Notes
     -----
     The compiler runs in subprocesses, so threads overlap them (at most one per CPU):
-    on two cores the first run of the helicopter's two rate functions (~7 s each)
-    takes about half the wall time. Cache hits are not slowed down.
+    on two cores the first run of the helicopter's two rate functions takes about half
+    the wall time of compiling them one after the other (benchmarks/first_run.py).
+    Cache hits are not slowed down.
     """
     funs = list(funs)
     if len(funs) < 2:

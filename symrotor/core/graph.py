@@ -166,7 +166,8 @@ def flat_function(name: str, inputs: list, outputs: list, *,
     done for others, e.g. the model outputs g next to the rates f, cost little), then
     the graph is expanded to one flat SX graph with the linear solves kept as calls:
     no MX call boundaries, copies or sparsity projections are left at run time (the
-    default helicopter's rates: 18.7 instead of 23.5 us per call, benchmarks/model.py). A
+    default helicopter's rates about a fifth cheaper a call: docs/architecture.md,
+    "Measured design choices"; benchmarks/model.py measures it). A
     graph that cannot be expanded (an MX node with no SX form other than a top-level
     linear solve; Functions it calls, even Callbacks, become SX call nodes) stays MX.
     """

@@ -347,8 +347,9 @@ class SymbolicModel:
 
         Differentiated with f and g inlined and their common subexpressions merged
         (:func:`symrotor.compile.flat_function`): on the helicopter the Jacobians then
-        share the mass-matrix and aerodynamic work, which makes them 4x cheaper to
-        evaluate and 3x faster to compile than differentiating the two call nodes.
+        share the mass-matrix and aerodynamic work, which makes them several times
+        cheaper to evaluate and to compile than differentiating the two call nodes
+        (docs/architecture.md, "Measured design choices").
         """
         if self.f_p is not None:
             return self._bound("jac")
@@ -433,8 +434,8 @@ class SymbolicModel:
 
         Keys the compile cache of Functions derived from the model
         (:class:`symrotor.compile.DeferredFunction`), so that a warm cache loads them
-        without forming them (0.2 s on the helicopter, against 1.5 s to form and
-        generate code for its Jacobians). None when f or g cannot be serialized
+        without forming them (forming and generating code for the helicopter's
+        Jacobians costs several times the digest). None when f or g cannot be serialized
         (e.g. a Callback); their Functions are then keyed by their generated source.
         A model with runtime parameters is digested from ``f_p`` and ``g_p``: the same
         for every value of p (:attr:`parameter_digest` tells values apart).

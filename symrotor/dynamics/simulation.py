@@ -128,7 +128,8 @@ def _classical_rk4() -> ExplicitRungeKutta:
 
 class _SchemesByName(Mapping):
     """Schemes by name, each built on first use (the DOP853 table imports
-    scipy.integrate, 0.4 s, which ``import symrotor`` should not pay)."""
+    scipy.integrate, which ``import symrotor`` should not pay: docs/architecture.md,
+    "Measured design choices")."""
 
     def __init__(self, factories):
         self._factories, self._built = dict(factories), {}
@@ -625,8 +626,8 @@ def _rk_chunk(model: SymbolicModel, plan: _InputPlan, n_steps: int,
     feedback law measures.
 
     The chunk is a CasADi ``mapaccum`` evaluated by CasADi's virtual machine around the
-    compiled model functions: on the default helicopter it ran within 4% of the same
-    chunk compiled to C (70 against 68 us per RK4 step, measured side by side), and the
+    compiled model functions: on the default helicopter it runs nearly as fast as the
+    same chunk compiled to C (docs/architecture.md, "Measured design choices"), and the
     C compiler then runs once per model instead of once per input kind, feedback law
     and gain.
     """

@@ -99,8 +99,7 @@ def _single_threaded_blas():
 
     The monodromy is thousands of small stacked products and solves (40-160 rows):
     threads gain nothing on them when the machine is idle and lose a lot when another
-    process holds a core (measured with one core busy: Gauss-Legendre 0.18 s -> 0.066 s,
-    Magnus 0.014 s -> 0.009 s on benchmarks/floquet.py's 40-state system).
+    process holds a core (docs/architecture.md, "Measured design choices").
     """
     return _blas_controller().limit(limits=1, user_api="blas")
 
