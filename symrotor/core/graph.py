@@ -19,9 +19,9 @@ from .cholesky import cholesky_solve_function
 
 __all__ = ["flat_function", "inline_call", "register_evaluation_kernel"]
 
-#: Flat SX graphs up to this size get a second common-subexpression pass (it takes
-#: about 1 s per 60k instructions; larger graphs come from MX models whose sharing
-#: the MX pass before expansion already found).
+#: Flat SX graphs up to this size get a second common-subexpression pass (its cost
+#: grows with the graph: docs/architecture.md, "Measured design choices"; larger graphs
+#: come from MX models whose sharing the MX pass before expansion already found).
 SX_CSE_MAX_INSTRUCTIONS = 20_000
 
 
