@@ -15,7 +15,8 @@ independent reference: DOP853 at rtol 1e-13, atol 1e-15 (a different algorithm f
 ours), cross-checked against our Gauss-Legendre order-12 scheme at rtol 1e-12 (the
 two references must agree to 1e-11, or the benchmark says so). Ours at rtol 1e-6 and
 1e-11 and at the loosest rtol that matches DOP853's accuracy are reported beside, and
-Hill's method (harmonics 12) once. A long series (the rotor-like system with 383
+Hill's method (harmonics 12) once; the easy kind at 2..16 states shows the fixed cost of
+a call and each contender's delivered accuracy. A long series (the rotor-like system with 383
 harmonics, as many as the linearized helicopter carries) times the Magnus nodes
 evaluated by FFT against the summed series. A monodromy result computes its modal data
 (unfolded exponents, principal and state vectors) when first read: "ours" is the
@@ -213,12 +214,82 @@ def run_long_series() -> dict:
             "long_series_steps_tried": list(fft.info["steps_tried"])}
 
 
+SIZES = (2, 4, 8, 16, 40)
+
+
+def passes_share(sys_, runs: int = 5) -> float:
+    """Fraction of a default call's CPU time spent in its Magnus passes (the step
+    propagators and their products), the rest being the call's fixed cost (balancing,
+    norms, eigen-data, estimates); best of ``runs``."""
+    from symrotor.periodic import _magnus
+
+    original = _magnus.segment_transitions
+    spent = [0.0]
+
+    def timed(*args, **kwargs):
+        t0 = time.process_time()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            spent[0] += time.process_time() - t0
+
+    shares = []
+    _magnus.segment_transitions = timed
+    try:
+        for _ in range(runs):
+            spent[0] = 0.0
+            t0 = time.process_time()
+            sys_.floquet()
+            shares.append(spent[0] / (time.process_time() - t0))
+    finally:
+        _magnus.segment_transitions = original
+    return max(shares)
+
+
+def run_sizes() -> dict:
+    """The easy system's kind at fewer states: is a call's fixed cost (balancing, norms,
+    the eigenproblem) small beside the passes, and how accurate is each contender?
+
+    Ours at the default rtol and at rtol 1e-11, DOP853 as above, interleaved rounds; the
+    errors against DOP853 at rtol 1e-13. DOP853 at rtol 1e-10 delivers ~1e-12 here
+    (its step control is local), ours follows rtol (0.1..1 rtol, the error control's
+    design), so "as fast at equal accuracy" compares ours at 1e-11 with it.
+    """
+    print("\nsmaller systems of the easy kind (default rtol 1e-9 and 1e-11 vs DOP853 rtol "
+          "1e-10):")
+    out = {}
+    for n in SIZES:
+        sys_ = easy_system(n=n)
+        ref = np.linalg.eigvals(scipy_monodromy(sys_, 1e-13, 1e-15)[0])
+        best = interleaved({"scipy": lambda sys_=sys_: np.linalg.eigvals(
+                                scipy_monodromy(sys_, 1e-10, 1e-12)[0]),
+                            "default": lambda sys_=sys_: sys_.floquet(),
+                            "tight": lambda sys_=sys_: sys_.floquet(rtol=1e-11)}, ROUNDS)
+        t_s, t_d, t_t = (best[k][0] for k in ("scipy", "default", "tight"))
+        share = passes_share(sys_)
+        e_s = mult_error(best["scipy"][2], ref)
+        e_d, e_t = (mult_error(best[k][2].multipliers, ref) for k in ("default", "tight"))
+        print(f"  {n:2d} states: DOP853 {1e3 * t_s:.2f} ms (error {e_s:.1e}); ours "
+              f"{1e3 * t_d:.2f} ms ({e_d:.1e}, {t_s / t_d:.1f}x), at rtol 1e-11 "
+              f"{1e3 * t_t:.2f} ms ({e_t:.1e}, {t_s / t_t:.1f}x); passes {100 * share:.0f} % "
+              f"of a default call")
+        out[str(n)] = {"scipy_dop853_cpu_s": round(t_s, 5), "scipy_rel_err": e_s,
+                       "ours_cpu_s": round(t_d, 5), "ours_rel_err": e_d,
+                       "speedup_vs_scipy": round(t_s / t_d, 2),
+                       "ours_rtol_1e-11_cpu_s": round(t_t, 5),
+                       "ours_rtol_1e-11_rel_err": e_t,
+                       "speedup_at_rtol_1e-11": round(t_s / t_t, 2),
+                       "passes_share_of_default_call": round(share, 3)}
+    return {"sizes": out}
+
+
 def main():
     print(f"timings: best CPU time of {ROUNDS} interleaved rounds per contender "
           "(shared machine)")
     results = {"rotor_like": run_system("rotor-like", rotor_like_system()),
                "easy": run_system("easy", easy_system())}
     long_series = run_long_series()
+    sizes = run_sizes()
     sys_ = rotor_like_system()
     t0 = time.process_time()
     hill = sys_.floquet("hill", harmonics=12, check_convergence=False)
@@ -231,7 +302,7 @@ def main():
           f"easy {ratios['easy']}x (target >= 5x on both)")
     print(json.dumps({"benchmark": "floquet", "timing": "best CPU of interleaved rounds",
                       **{f"{k}_{key}": v for k, r in results.items() for key, v in r.items()},
-                      "hill_cpu_s": round(t_hill, 4), **long_series}))
+                      "hill_cpu_s": round(t_hill, 4), **long_series, **sizes}))
 
 
 if __name__ == "__main__":
