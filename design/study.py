@@ -210,8 +210,10 @@ def run_case(setup: SpeedSetup, r: float, *, duration: float = DEFAULT_DURATION,
     comp = mimo_compensator(K, per_rev=4, rotor_speed=omega, alpha=alpha,
                             measured_names=CG_OUTPUTS, input_names=IBC_INPUTS)
     stab = closed_loop_stability(closed_loop(setup.plant, comp), r=float(r))
-    _say(progress, f"{setup.speed_kts:g} kts, r = {r:g}: closed-loop Floquet max "
-                   f"{stab.max_real:+.3g}, controller {stab.controller_max_real}; "
+    ctrl = stab.controller_max_real
+    _say(progress, f"{setup.speed_kts:g} kts, r = {r:g}: closed-loop Floquet max real part "
+                   f"{stab.max_real:+.3g} 1/s (controller "
+                   f"{'none' if ctrl is None else format(ctrl, '+.3g')}); "
                    f"simulating {duration:g} s")
     sim = simulate_closed_loop(setup.model, setup.trim, K, duration, r=float(r),
                                alpha=alpha, steps_per_rev=steps_per_rev,

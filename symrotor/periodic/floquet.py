@@ -177,10 +177,12 @@ class FloquetResult(ResultIO):
         ``order``, ``switched_from_magnus`` (the default scheme predicted too many
         steps for a strongly time-varying A(t) and Gauss-Legendre 8 took over),
         ``n_segments``, ``rtol``, ``error_estimate`` (estimated relative error of the
-        multipliers of the finer count; the returned, extrapolated ones are usually
-        more accurate), ``matrix_error_estimate`` (relative, Frobenius norm, per
+        returned multipliers: of the extrapolated ones when ``extrapolated``, else of
+        the finest pass's), ``matrix_error_estimate`` (relative, Frobenius norm, per
         segment transition matrix), ``extrapolated``, ``steps_tried`` (step counts
-        of every pass, all schemes), ``converged``, ``liouville_defect``;
+        of every pass, all schemes), ``converged``, ``liouville_defect`` (|sum ln|mu|
+        - T trace A0|, Liouville's formula), ``periodicity_defect`` (relative closure
+        defect of the periodic eigenvectors over one period);
         Hill: ``harmonics``, ``convergence_change`` [1/s] (largest change of an
         exponent from harmonics H to H+2, or None if not checked). Both:
         ``basis_tolerance`` [1/s] (exponents closer than this form a cluster: twice
