@@ -7,8 +7,8 @@ atol 1e-12) on the 1600-dimensional matrix ODE Phi' = A(t) Phi, in the same run,
 - "rotor-like": lightly damped modes 5..400 rad/s with periodic stiffness and damping
   couplings, period 0.07 s (a hard case: fast, lightly damped, non-normal);
 - "easy": a random 40-state system, period 0.25 s, exponents well inside the stable
-  half-plane (-13..-3 1/s), 3 harmonics of moderate size (the kind of system whose
-  cost is mostly the fixed cost of a call).
+  half-plane (-13..-3 1/s), 3 harmonics of moderate size (few steps: the fixed cost of
+  a call is about a third of it, and most of it below about 20 states, printed).
 
 Accuracy (largest relative error of the multipliers) of both is measured against an
 independent reference: DOP853 at rtol 1e-13, atol 1e-15 (a different algorithm from
