@@ -662,7 +662,8 @@ def trim(model, airspeed: float, flight_path_angle: float = 0.0, sideslip: float
     ------
     TrimError
         IPOPT did not reach the tolerance; carries residuals per group, status and
-        the last iterate.
+        the last iterate (of the step that failed, after a continuation, with the
+        fastest point it solved as ``last_solved``).
     """
     if opti is not None:
         warnings.warn("trim.trim(..., opti=o) is deprecated: it returns a TrimProblem, not a "
@@ -679,17 +680,75 @@ def trim(model, airspeed: float, flight_path_angle: float = 0.0, sideslip: float
     if result is not None:
         return result
     if continuation and guess is None and airspeed > 0:
-        previous = None
-        steps = max(2, int(math.ceil(airspeed / 10.0)))
-        try:
-            for v in np.linspace(0.0, airspeed, steps + 1):
-                previous = trim(model, float(v), flight_path_angle, sideslip, harmonics,
-                                guess=previous, fuselage_multiples=fuselage_multiples,
-                                n_samples=n_samples, continuation=False, max_iter=max_iter)
-            return previous
-        except TrimError as exc:
-            err = exc
+        def solve_at(v, start):
+            return trim(model, v, flight_path_angle, sideslip, harmonics, guess=start,
+                        fuselage_multiples=fuselage_multiples, n_samples=n_samples,
+                        continuation=False, max_iter=max_iter)
+
+        outcome = _continue_from_hover(solve_at, airspeed)
+        if isinstance(outcome, TrimResult):
+            return outcome
+        raise _continuation_error(outcome, err, airspeed)
     raise err
+
+
+#: Airspeed step [m/s] of the continuation from hover, and how often a step that fails
+#: is halved (from the last solved point) before the continuation gives up.
+CONTINUATION_STEP = 10.0
+CONTINUATION_HALVINGS = 3
+
+
+@dataclass(frozen=True)
+class _ContinuationStop:
+    """Where a continuation from hover stopped: the failed step's error, the step count
+    and length it started with [m/s], and the fastest point solved (None: hover failed)."""
+
+    error: TrimError
+    steps: int
+    step: float
+    last_solved: TrimResult | None
+
+
+def _continue_from_hover(solve_at, airspeed: float) -> TrimResult | _ContinuationStop:
+    """Trim by continuation in airspeed from hover: ``solve_at(v, start)`` at 0 and then
+    at steps of about :data:`CONTINUATION_STEP`, each from the previous solution; a step
+    that fails is halved from the last solved point, up to
+    :data:`CONTINUATION_HALVINGS` times (near the edge of the trimmable range the
+    solution changes fastest). The TrimResult at ``airspeed``, or a
+    :class:`_ContinuationStop`."""
+    steps = max(2, math.ceil(airspeed / CONTINUATION_STEP))
+    step = airspeed / steps
+    previous, reached, v, halvings = None, 0.0, 0.0, 0
+    while True:
+        try:
+            previous = solve_at(float(v), previous)
+        except TrimError as exc:
+            if previous is None or halvings == CONTINUATION_HALVINGS:
+                return _ContinuationStop(exc, steps, airspeed / steps, previous)
+            halvings += 1
+            step /= 2.0
+            v = reached + step
+            continue
+        if v >= airspeed:
+            return previous
+        reached, v = v, min(airspeed, v + step)
+
+
+def _continuation_error(stop: _ContinuationStop, cold_error: TrimError,
+                        airspeed: float) -> TrimError:
+    """The error of a continuation that stopped: it names the airspeed asked for, how
+    the cold start failed, how far the continuation got (the fastest point solved is
+    attached as ``last_solved``) and the failed step's own message."""
+    last = stop.last_solved
+    reached = (f"solved up to {ms_to_kts(last.airspeed):.1f} kt" if last is not None
+               else "failed at its first step")
+    message = (f"trim at {ms_to_kts(airspeed):.1f} kt: the start from the analytic guess "
+               f"failed (IPOPT status {cold_error.status}); the continuation from hover in "
+               f"{stop.steps} steps of {ms_to_kts(stop.step):.1f} kt (a failed step halved "
+               f"up to {CONTINUATION_HALVINGS} times) {reached}, then: {stop.error}")
+    step_error = stop.error
+    return TrimError(message, step_error.residuals, step_error.status,
+                     step_error.last_iterate, step_error.max_residual, last)
 
 
 def _solve(problem: TrimProblem, max_iter: int, print_level: int):

@@ -36,9 +36,12 @@ def run(args) -> int:
         result = trim(model, kts_to_ms(speed), harmonics=args.harmonics)
     except TrimError as exc:
         if args.json:
-            emit_json({"airspeed_kts": speed, "converged": False,
-                       "max_residual": exc.max_residual, "status": exc.status,
-                       "message": str(exc)})
+            doc = {"airspeed_kts": speed, "converged": False,
+                   "max_residual": exc.max_residual, "status": exc.status,
+                   "message": str(exc)}
+            if exc.last_solved is not None:  # how far the continuation from hover got
+                doc["last_solved_airspeed_kts"] = exc.last_solved.summary()["airspeed_kts"]
+            emit_json(doc)
         raise
     summary = result.summary()
     if args.json:

@@ -32,7 +32,24 @@ __all__ = ["ConfigurationError", "ResultFileError", "SimulationError", "Symrotor
 
 
 class SymrotorError(Exception):
-    """Base class of every error symrotor, trim and design raise on purpose."""
+    """Base class of every error symrotor, trim and design raise on purpose.
+
+    Every subclass pickles with its message and all its attributes (what it computed
+    reaches the caller across a process boundary, e.g. from a worker of a process pool
+    or of Dask): unpickling does not call ``__init__``, whose signature a subclass may
+    extend.
+    """
+
+    def __reduce__(self):
+        return _rebuilt_error, (type(self), self.args), self.__dict__ or None
+
+
+def _rebuilt_error(cls, args):
+    """An instance of the exception class ``cls`` with ``args``, without its __init__
+    (the attributes are restored by pickle from the instance's state)."""
+    error = cls.__new__(cls, *args)
+    error.args = args
+    return error
 
 
 class ValidationError(SymrotorError, ValueError):
@@ -69,14 +86,19 @@ class TrimError(SymrotorError, RuntimeError):
     max_residual : float
         Max-norm of the scaled (dimensionless) equations at the last iterate: the same
         quantity as ``TrimResult.max_residual`` of a converged trim.
+    last_solved : TrimResult or None
+        When the trim went by continuation in airspeed from hover: the fastest point it
+        solved before the step that failed (None otherwise, or if the first step failed).
     """
 
-    def __init__(self, message, residuals, status, last_iterate, max_residual=float("nan")):
+    def __init__(self, message, residuals, status, last_iterate, max_residual=float("nan"),
+                 last_solved=None):
         super().__init__(message)
         self.residuals = residuals
         self.status = status
         self.last_iterate = last_iterate
         self.max_residual = float(max_residual)
+        self.last_solved = last_solved
 
 
 class SimulationError(SymrotorError, RuntimeError):

@@ -48,6 +48,25 @@ def _toy_model():
     return SymbolicModel(f, g, ("q", "q_dot"), ("force",), ("position",), name="toy")
 
 
+@pytest.mark.parametrize("error", [
+    TrimError("no trim", {"force": 6.7}, "Infeasible_Problem_Detected",
+              {"controls": {"theta_0": 0.1}}, 0.015, last_solved={"airspeed": 83.0}),
+    SimulationError("stopped at t = 1.5 s", result={"t": [0.0, 1.5]}),
+    TuningError("infeasible", result={"margin": -0.2}),
+    UnknownNameError("no state named 'x'"),
+    ValidationError("airspeed must be >= 0 m/s, got -1"),
+])
+def test_every_error_pickles_with_its_message_and_what_it_carries(error):
+    # A worker process (process pool, Dask) sends its errors pickled: the caller must
+    # get the same class, message and attached data (TrimError's __init__ takes more
+    # than the message: the default pickling called it with the message alone).
+    import pickle
+
+    back = pickle.loads(pickle.dumps(error))
+    assert type(back) is type(error) and str(back) == str(error)
+    assert back.args == error.args and vars(back) == vars(error)
+
+
 def test_one_name_lookup_for_models_simulations_linear_systems_and_designs():
     from symrotor.dynamics.linearization import _select
     from symrotor.dynamics.simulation import simulate

@@ -2,6 +2,7 @@
 trim.trim in seconds. The full helicopter's validation is in tests/validation."""
 
 import math
+import re
 
 import casadi as ca
 import numpy as np
@@ -11,7 +12,13 @@ from symrotor.core.units import kts_to_ms
 from symrotor.examples import toy_helicopter
 from trim import TrimError, TrimProblem, TrimResult, trim
 from trim.guess import glauert_inflow
-from trim.solver import PILOT_CONTROLS, SOLVER_TOL, build_problem, trim_requirements
+from trim.solver import (
+    CONTINUATION_HALVINGS,
+    PILOT_CONTROLS,
+    SOLVER_TOL,
+    build_problem,
+    trim_requirements,
+)
 
 
 @pytest.fixture(scope="module")
@@ -162,6 +169,33 @@ def test_infeasible_condition_raises_trim_error_with_suggestion(tmp_path):
     assert "drag_scale" in str(err)
     assert set(err.residuals) >= {"blade", "force", "moment"}
     assert "controls" in err.last_iterate and err.status
+
+
+def test_a_failed_continuation_names_the_asked_speed_and_keeps_its_last_point():
+    # Cold start and continuation both fail for the 10x drag area at 190 kt: the error
+    # says which airspeed was asked, how far the continuation got (its step halved near
+    # the edge), and carries that point (a converged trim below 190 kt); its residuals
+    # are the failed step's.
+    from symrotor.core.units import ms_to_kts
+
+    heavy = toy_helicopter(toy_helicopter().config.replace(fuselage={"drag_area": 10.0}))
+    with pytest.raises(TrimError) as info:
+        trim(heavy, kts_to_ms(190), harmonics=5, max_iter=60)
+    err, msg = info.value, str(info.value)
+    assert msg.startswith("trim at 190.0 kt: the start from the analytic guess failed")
+    found = re.search(r"continuation from hover in (\d+) steps of ([\d.]+) kt \(a failed "
+                      r"step halved up to (\d+) times\) solved up to ([\d.]+) kt, then: "
+                      r"trim at ([\d.]+) kt", msg)
+    assert found, msg
+    steps, step, halvings, reached, failed = (float(g) for g in found.groups())
+    assert steps * step == pytest.approx(190.0, abs=0.1 * steps)
+    assert halvings == CONTINUATION_HALVINGS
+    last = err.last_solved
+    assert last is not None and last.converged and 0.0 < last.airspeed < kts_to_ms(190)
+    assert reached == pytest.approx(ms_to_kts(last.airspeed), abs=0.05)
+    # it gave up on a step halved every time allowed, from the last solved point
+    assert failed - reached == pytest.approx(step / 2**CONTINUATION_HALVINGS, abs=0.1)
+    assert "drag_scale" in msg and set(err.residuals) >= {"force"} and err.status
 
 
 def test_sweep_keeps_finished_points_and_reports_failure(tmp_path, capsys):
