@@ -180,9 +180,10 @@ class FloquetResult(ResultIO):
         returned multipliers: of the extrapolated ones when ``extrapolated``, else of
         the finest pass's), ``matrix_error_estimate`` (relative, Frobenius norm, per
         segment transition matrix), ``extrapolated``, ``steps_tried`` (step counts
-        of every pass, all schemes), ``converged``, ``liouville_defect`` (|sum ln|mu|
-        - T trace A0|, Liouville's formula), ``periodicity_defect`` (relative closure
-        defect of the periodic eigenvectors over one period);
+        of every pass, all schemes), ``converged``, ``liouville_defect`` (the
+        magnitude of ``sum ln|mu| - T trace A0``, Liouville's formula),
+        ``periodicity_defect`` (relative closure defect of the periodic eigenvectors
+        over one period);
         Hill: ``harmonics``, ``convergence_change`` [1/s] (largest change of an
         exponent from harmonics H to H+2, or None if not checked). Both:
         ``basis_tolerance`` [1/s] (exponents closer than this form a cluster: twice
