@@ -628,7 +628,8 @@ def _power_breakdown(model, X, u, t, shaft_power: float, tail_power: float) -> d
 def trim(model, airspeed: float, flight_path_angle: float = 0.0, sideslip: float = 0.0,
          harmonics: int | None = None, *, guess: TrimResult | None = None,
          fuselage_multiples: int = 2, n_samples: int | None = None, opti=None,
-         continuation: bool = True, max_iter: int = 300, print_level: int = 0):
+         continuation: bool = True, continuation_halvings: int | None = None,
+         max_iter: int = 300, print_level: int = 0):
     """Trim a rotating-frame helicopter model in steady straight flight.
 
     Parameters
@@ -653,6 +654,9 @@ def trim(model, airspeed: float, flight_path_angle: float = 0.0, sideslip: float
         accepted (it returns what ``build_problem`` returns), with a DeprecationWarning.
     continuation : bool
         If a cold start fails, retry by continuation in airspeed from hover.
+    continuation_halvings : int, optional
+        How often a failed step of that continuation is halved from the last solved
+        point before it gives up (default :data:`CONTINUATION_HALVINGS`; 0: never).
 
     Returns
     -------
@@ -665,6 +669,8 @@ def trim(model, airspeed: float, flight_path_angle: float = 0.0, sideslip: float
         the last iterate (of the step that failed, after a continuation, with the
         fastest point it solved as ``last_solved``).
     """
+    halvings = (CONTINUATION_HALVINGS if continuation_halvings is None
+                else checks.integer(continuation_halvings, "continuation_halvings", low=0))
     if opti is not None:
         warnings.warn("trim.trim(..., opti=o) is deprecated: it returns a TrimProblem, not a "
                       "TrimResult; call trim.solver.build_problem(model, airspeed, ..., "
@@ -685,7 +691,7 @@ def trim(model, airspeed: float, flight_path_angle: float = 0.0, sideslip: float
                         fuselage_multiples=fuselage_multiples, n_samples=n_samples,
                         continuation=False, max_iter=max_iter)
 
-        outcome = _continue_from_hover(solve_at, airspeed)
+        outcome = _continue_from_hover(solve_at, airspeed, halvings)
         if isinstance(outcome, TrimResult):
             return outcome
         raise _continuation_error(outcome, err, airspeed)
@@ -701,21 +707,23 @@ CONTINUATION_HALVINGS = 3
 @dataclass(frozen=True)
 class _ContinuationStop:
     """Where a continuation from hover stopped: the failed step's error, the step count
-    and length it started with [m/s], and the fastest point solved (None: hover failed)."""
+    and length it started with [m/s], the fastest point solved (None: hover failed) and
+    how often the step had been halved."""
 
     error: TrimError
     steps: int
     step: float
     last_solved: TrimResult | None
+    halvings: int
 
 
-def _continue_from_hover(solve_at, airspeed: float) -> TrimResult | _ContinuationStop:
+def _continue_from_hover(solve_at, airspeed: float,
+                         halvings_allowed: int) -> TrimResult | _ContinuationStop:
     """Trim by continuation in airspeed from hover: ``solve_at(v, start)`` at 0 and then
     at steps of about :data:`CONTINUATION_STEP`, each from the previous solution; a step
-    that fails is halved from the last solved point, up to
-    :data:`CONTINUATION_HALVINGS` times (near the edge of the trimmable range the
-    solution changes fastest). The TrimResult at ``airspeed``, or a
-    :class:`_ContinuationStop`."""
+    that fails is halved from the last solved point, up to ``halvings_allowed`` times
+    (near the edge of the trimmable range the solution changes fastest). The TrimResult
+    at ``airspeed``, or a :class:`_ContinuationStop`."""
     steps = max(2, math.ceil(airspeed / CONTINUATION_STEP))
     step = airspeed / steps
     previous, reached, v, halvings = None, 0.0, 0.0, 0
@@ -723,8 +731,8 @@ def _continue_from_hover(solve_at, airspeed: float) -> TrimResult | _Continuatio
         try:
             previous = solve_at(float(v), previous)
         except TrimError as exc:
-            if previous is None or halvings == CONTINUATION_HALVINGS:
-                return _ContinuationStop(exc, steps, airspeed / steps, previous)
+            if previous is None or halvings == halvings_allowed:
+                return _ContinuationStop(exc, steps, airspeed / steps, previous, halvings)
             halvings += 1
             step /= 2.0
             v = reached + step
@@ -744,8 +752,8 @@ def _continuation_error(stop: _ContinuationStop, cold_error: TrimError,
                else "failed at its first step")
     message = (f"trim at {ms_to_kts(airspeed):.1f} kt: the start from the analytic guess "
                f"failed (IPOPT status {cold_error.status}); the continuation from hover in "
-               f"{stop.steps} steps of {ms_to_kts(stop.step):.1f} kt (a failed step halved "
-               f"up to {CONTINUATION_HALVINGS} times) {reached}, then: {stop.error}")
+               f"{stop.steps} steps of {ms_to_kts(stop.step):.1f} kt (halved {stop.halvings} "
+               f"times after failed steps) {reached}, then: {stop.error}")
     step_error = stop.error
     return TrimError(message, step_error.residuals, step_error.status,
                      step_error.last_iterate, step_error.max_residual, last)

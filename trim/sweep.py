@@ -255,7 +255,13 @@ def _previous_points(out, run, resume, progress, wanted) -> dict:
 
 
 def _attempt(model, v, harmonics, previous, options):
-    """Trim from the previous point; if that fails, once more from the analytic guess."""
+    """Trim from the previous point; if that fails, once more from the analytic guess.
+
+    Unless the caller says otherwise, trim's own continuation from hover (after a failed
+    cold start) does not halve its failed steps here: the sweep already continues over
+    airspeed, and every point beyond the trimmable range would pay for the halvings
+    again (2-3x the time of a failed point)."""
+    options = {"continuation_halvings": 0, **options}
     error = None
     for start in ((previous, None) if previous is not None else (None,)):
         try:

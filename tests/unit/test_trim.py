@@ -183,8 +183,8 @@ def test_a_failed_continuation_names_the_asked_speed_and_keeps_its_last_point():
         trim(heavy, kts_to_ms(190), harmonics=5, max_iter=60)
     err, msg = info.value, str(info.value)
     assert msg.startswith("trim at 190.0 kt: the start from the analytic guess failed")
-    found = re.search(r"continuation from hover in (\d+) steps of ([\d.]+) kt \(a failed "
-                      r"step halved up to (\d+) times\) solved up to ([\d.]+) kt, then: "
+    found = re.search(r"continuation from hover in (\d+) steps of ([\d.]+) kt \(halved "
+                      r"(\d+) times after failed steps\) solved up to ([\d.]+) kt, then: "
                       r"trim at ([\d.]+) kt", msg)
     assert found, msg
     steps, step, halvings, reached, failed = (float(g) for g in found.groups())
@@ -228,3 +228,12 @@ def test_drag_scale_rebuilds_model(model):
     v = kts_to_ms(120)
     # less drag, less power (parasite power ~ drag_scale V^3)
     assert trim(light, v, harmonics=5).power < trim(model, v, harmonics=5).power
+
+
+def test_continuation_halvings_are_checked_first_and_zero_keeps_the_plain_steps():
+    heavy = toy_helicopter(toy_helicopter().config.replace(fuselage={"drag_area": 10.0}))
+    with pytest.raises(ValueError, match="continuation_halvings"):
+        trim(heavy, kts_to_ms(190), harmonics=5, continuation_halvings=-1)
+    with pytest.raises(TrimError) as info:
+        trim(heavy, kts_to_ms(190), harmonics=5, max_iter=60, continuation_halvings=0)
+    assert "(halved 0 times after failed steps)" in str(info.value)
