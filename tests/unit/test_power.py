@@ -42,9 +42,10 @@ def test_yawed_flow_drag_acts_along_the_whole_relative_velocity(yawed):
         # (1e-3 / 20 m/s)^2 / 2 = 1.25e-9 at the slowest section here
         rtol = 2e-9
         expected = -0.5 * RHO * CHORD * CD * np.linalg.norm(seen) * seen
-        np.testing.assert_allclose(np.ravel(fun(vel)), expected, rtol=rtol, atol=1e-12)
+        got = fun(vel).full().ravel()  # DM to numpy explicitly (not np.ravel of a DM)
+        np.testing.assert_allclose(got, expected, rtol=rtol, atol=1e-12)
         # its power -F . U = 1/2 rho c c_d |U|^3: the profile power the radial flow adds
-        power = -float(np.dot(np.ravel(fun(vel)), seen))
+        power = -float(np.dot(got, seen))
         assert power == pytest.approx(0.5 * RHO * CHORD * CD * np.linalg.norm(seen)**3,
                                       rel=rtol)
 
