@@ -727,19 +727,27 @@ def _continue_from_hover(solve_at, airspeed: float,
     steps = max(2, math.ceil(airspeed / CONTINUATION_STEP))
     step = airspeed / steps
     previous, reached, v, halvings = None, 0.0, 0.0, 0
+    failed_at, error = math.inf, None  # the slowest airspeed that failed, and why
     while True:
         try:
             previous = solve_at(float(v), previous)
         except TrimError as exc:
-            if previous is None or halvings == halvings_allowed:
-                return _ContinuationStop(exc, steps, airspeed / steps, previous, halvings)
+            if previous is None:
+                return _ContinuationStop(exc, steps, airspeed / steps, None, halvings)
+            failed_at, error = v, exc
+        else:
+            if v >= airspeed:
+                return previous
+            reached = v
+        # the next airspeed: one step on, never again at or past one that failed (the
+        # step is halved instead), and exactly on airspeed at the end (summed steps fall
+        # short by round-off, which would cost one more solve a hair's breadth away)
+        while reached + step >= failed_at:
+            if halvings == halvings_allowed:
+                return _ContinuationStop(error, steps, airspeed / steps, previous, halvings)
             halvings += 1
             step /= 2.0
-            v = reached + step
-            continue
-        if v >= airspeed:
-            return previous
-        reached, v = v, min(airspeed, v + step)
+        v = airspeed if reached + step >= airspeed * (1.0 - 1e-9) else reached + step
 
 
 def _continuation_error(stop: _ContinuationStop, cold_error: TrimError,

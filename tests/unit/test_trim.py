@@ -237,3 +237,36 @@ def test_continuation_halvings_are_checked_first_and_zero_keeps_the_plain_steps(
     with pytest.raises(TrimError) as info:
         trim(heavy, kts_to_ms(190), harmonics=5, max_iter=60, continuation_halvings=0)
     assert "(halved 0 times after failed steps)" in str(info.value)
+
+
+def test_continuation_steps_land_on_the_airspeed_and_halve_from_the_last_solved_point():
+    # A stand-in solver records the airspeeds tried: the steps of 10 m/s or less from
+    # hover end exactly on the airspeed (no extra solve a round-off away), and a failing
+    # step is retried at half the step from the last solved point, CONTINUATION_HALVINGS
+    # times, before the continuation stops there.
+    from trim.solver import _continue_from_hover
+
+    tried = []
+
+    def solve_at(v, start, limit=None):
+        tried.append(v)
+        if limit is not None and v > limit:
+            raise TrimError(f"no trim at {v}", {}, "Infeasible_Problem_Detected", {})
+        return v  # "the solution" is its airspeed
+
+    for airspeed in (87.97, 108.5, 13.3):
+        tried.clear()
+        assert _continue_from_hover(solve_at, airspeed, 3) == airspeed
+        steps = math.ceil(airspeed / 10.0)
+        assert len(tried) == steps + 1 and tried[0] == 0.0 and tried[-1] == airspeed
+        assert np.allclose(np.diff(tried), airspeed / steps)
+    tried.clear()
+    stop = _continue_from_hover(lambda v, s: solve_at(v, s, limit=56.0), 100.0, 3)
+    assert stop.last_solved == 55.0 and stop.halvings == CONTINUATION_HALVINGS
+    assert str(stop.error) == "no trim at 56.25"
+    # 0..50 by 10; 60 fails: 55 (step 5) solves; 60 is not tried again: 57.5 (step
+    # 2.5) fails, 56.25 (step 1.25, the third halving) fails: stop at 55
+    assert tried == pytest.approx([0, 10, 20, 30, 40, 50, 60, 55, 57.5, 56.25])
+    tried.clear()
+    stop = _continue_from_hover(lambda v, s: solve_at(v, s, limit=-1.0), 100.0, 3)
+    assert stop.last_solved is None and tried == [0.0]  # hover itself failed
