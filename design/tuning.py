@@ -465,6 +465,11 @@ def tune(plants, t_matrix, *, rotor_speed: float, harmonic: int = 4, alpha: floa
         ``"r_per_input"``: Q stays at ``q0`` (the paper's Q = I by default) and each
         input pair has its weight (R = diag(r_3 I_2, r_4 I_2, r_5 I_2) for the IBC
         harmonics): the paper's R = r I with one r per input, phase-invariant too.
+        ``symrotor tune`` defaults to ``"r_per_input"``: on the helicopter its optimum
+        is a regular KKT point and IPOPT converges; ``"component"`` (the default here,
+        for any inputs) reaches feasible, better margins there but not convergence
+        within the iteration limit, its optimum being non-smooth where controller
+        exponents meet (README, "Tuning Q and R").
     q0, r0 : array_like, optional
         Starting diagonals (default Q = I and R = mean(diag(T'QT)) I, a balanced start).
     sigma_min : float [1/s], optional
