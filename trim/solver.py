@@ -707,12 +707,11 @@ CONTINUATION_HALVINGS = 3
 @dataclass(frozen=True)
 class _ContinuationStop:
     """Where a continuation from hover stopped: the failed step's error, the step count
-    and length it started with [m/s], the fastest point solved (None: hover failed) and
-    how often the step had been halved."""
+    it started with, the fastest point solved (None: hover failed) and how often the
+    step had been halved."""
 
     error: TrimError
     steps: int
-    step: float
     last_solved: TrimResult | None
     halvings: int
 
@@ -733,7 +732,7 @@ def _continue_from_hover(solve_at, airspeed: float,
             previous = solve_at(float(v), previous)
         except TrimError as exc:
             if previous is None:
-                return _ContinuationStop(exc, steps, airspeed / steps, None, halvings)
+                return _ContinuationStop(exc, steps, None, halvings)
             failed_at, error = v, exc
         else:
             if v >= airspeed:
@@ -744,7 +743,7 @@ def _continue_from_hover(solve_at, airspeed: float,
         # short by round-off, which would cost one more solve a hair's breadth away)
         while reached + step >= failed_at:
             if halvings == halvings_allowed:
-                return _ContinuationStop(error, steps, airspeed / steps, previous, halvings)
+                return _ContinuationStop(error, steps, previous, halvings)
             halvings += 1
             step /= 2.0
         v = airspeed if reached + step >= airspeed * (1.0 - 1e-9) else reached + step
@@ -760,8 +759,8 @@ def _continuation_error(stop: _ContinuationStop, cold_error: TrimError,
                else "failed at its first step")
     message = (f"trim at {ms_to_kts(airspeed):.1f} kt: the start from the analytic guess "
                f"failed (IPOPT status {cold_error.status}); the continuation from hover in "
-               f"{stop.steps} steps of {ms_to_kts(stop.step):.1f} kt (halved {stop.halvings} "
-               f"times after failed steps) {reached}, then: {stop.error}")
+               f"{stop.steps} steps of {ms_to_kts(airspeed) / stop.steps:.1f} kt (halved "
+               f"{stop.halvings} times after failed steps) {reached}, then: {stop.error}")
     step_error = stop.error
     return TrimError(message, step_error.residuals, step_error.status,
                      step_error.last_iterate, step_error.max_residual, last)

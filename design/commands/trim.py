@@ -22,7 +22,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from symrotor.core.errors import TrimError, ValidationError
-    from symrotor.core.units import kts_to_ms
+    from symrotor.core.units import kts_to_ms, ms_to_kts
     from trim import trim
 
     config = ck.model_configuration(args)
@@ -40,7 +40,7 @@ def run(args) -> int:
                    "max_residual": exc.max_residual, "status": exc.status,
                    "message": str(exc)}
             if exc.last_solved is not None:  # how far the continuation from hover got
-                doc["last_solved_airspeed_kts"] = exc.last_solved.summary()["airspeed_kts"]
+                doc["last_solved_airspeed_kts"] = ms_to_kts(exc.last_solved.airspeed)
             emit_json(doc)
         raise
     summary = result.summary()
